@@ -1,0 +1,34 @@
+"""The workbench's scenes.  ``SCENES`` maps each scene name to its :class:`workbench.scene.Scene`.
+
+Adding a scene: write ``models/<name>.py`` exposing ``SCENE`` and add its
+module name to ``_MODULES``.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+from workbench.scene import Scene
+
+_MODULES = ("turek_hron",)
+
+
+def _load() -> dict[str, Scene]:
+    out = {}
+    for mod in _MODULES:
+        scene = importlib.import_module(f"models.{mod}").SCENE
+        out[scene.name] = scene
+    return out
+
+
+SCENES: dict[str, Scene] = _load()
+
+
+def get_scene(name: str) -> Scene:
+    """The scene called ``name``; InputError listing the known ones otherwise."""
+    from workbench.errors import InputError
+
+    try:
+        return SCENES[name]
+    except KeyError:
+        raise InputError("scene", name, "one of " + ", ".join(sorted(SCENES))) from None
