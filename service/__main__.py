@@ -1,0 +1,30 @@
+"""``python -m service``: start the HTTP API with its queue and workers under uvicorn."""
+
+from __future__ import annotations
+
+import sys
+
+from .config import parse
+from .store import DataDirInUse, lock_data_dir
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Parse the flags, lock the data directory and serve until interrupted."""
+    settings = parse(argv)
+    try:
+        fd = lock_data_dir(settings.data_dir)
+    except DataDirInUse as exc:
+        print(f"python -m service: error: {exc}", file=sys.stderr)
+        return 2
+    import uvicorn
+
+    from .app import create_app
+
+    app = create_app(settings, lock=False)
+    app.state.lock_fd = fd
+    uvicorn.run(app, host=settings.host, port=settings.port, log_level=settings.log_level)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,269 @@
+"""A small Python client of the service, for study scripts.
+
+>>> from service.client import Client, EmbeddedService
+>>> with EmbeddedService(workers=2) as svc:            # or Client("http://host:8000", token=...)
+...     rows = svc.client().run_sweep("turek_hron", base={"case": "CSM1"},
+...                                   vary={"order": [2, 3]})
+
+Only the standard library is needed; :func:`as_dataframe` uses pandas when it
+is installed and :meth:`Client.wait` shows a tqdm progress bar when tqdm is.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+import urllib.error
+import urllib.request
+from pathlib import Path
+from typing import Any
+
+TERMINAL = ("succeeded", "failed", "cancelled")
+
+
+class ServiceError(Exception):
+    """An HTTP error answer of the service: ``status`` and the decoded ``detail``."""
+
+    def __init__(self, status: int, detail: Any):
+        self.status = status
+        self.detail = detail
+        super().__init__(f"HTTP {status}: {detail}")
+
+
+class Client:
+    """Talks to a running service at ``url`` (with the bearer ``token`` if it needs one)."""
+
+    def __init__(self, url: str = "http://127.0.0.1:8000", token: str | None = None,
+                 timeout: float = 60.0):
+        self.url = url.rstrip("/")
+        self.token = token
+        self.timeout = timeout
+
+    def request(self, method: str, path: str, body: Any = None) -> bytes:
+        """Send a request; returns the raw answer body, raises :class:`ServiceError`."""
+        headers = {"Accept": "application/json"}
+        data = None
+        if body is not None:
+            data = json.dumps(body).encode()
+            headers["Content-Type"] = "application/json"
+        if self.token:
+            headers["Authorization"] = f"Bearer {self.token}"
+        req = urllib.request.Request(self.url + path, data=data, method=method, headers=headers)
+        try:
+            with urllib.request.urlopen(req, timeout=self.timeout) as answer:
+                return answer.read()
+        except urllib.error.HTTPError as err:
+            text = err.read().decode(errors="replace")
+            try:
+                detail = json.loads(text).get("detail", text)
+            except (ValueError, AttributeError):
+                detail = text
+            raise ServiceError(err.code, detail) from None
+
+    def _json(self, method: str, path: str, body: Any = None) -> Any:
+        return json.loads(self.request(method, path, body))
+
+    def health(self) -> dict:
+        """``GET /healthz``."""
+        return self._json("GET", "/healthz")
+
+    def scenes(self) -> list[dict]:
+        """``GET /scenes``: the scenes and their parameter schemas."""
+        return self._json("GET", "/scenes")
+
+    def submit_sweep(self, scene: str, vary: dict[str, list], base: dict | None = None) -> dict:
+        """``POST /sweeps``; returns ``{"id", "job_ids", "total"}``."""
+        return self._json("POST", "/sweeps", {"scene": scene, "base": base or {}, "vary": vary})
+
+    def submit_job(self, scene: str, params: dict | None = None) -> dict:
+        """``POST /jobs``; returns ``{"id", "state"}``."""
+        return self._json("POST", "/jobs", {"scene": scene, "params": params or {}})
+
+    def sweep(self, sweep_id: str) -> dict:
+        """``GET /sweeps/{id}``: state, progress and errors."""
+        return self._json("GET", f"/sweeps/{sweep_id}")
+
+    def sweeps(self) -> list[dict]:
+        """``GET /sweeps``."""
+        return self._json("GET", "/sweeps")
+
+    def job(self, job_id: str) -> dict:
+        """``GET /jobs/{id}``."""
+        return self._json("GET", f"/jobs/{job_id}")
+
+    def cancel_sweep(self, sweep_id: str) -> dict:
+        """``POST /sweeps/{id}/cancel``."""
+        return self._json("POST", f"/sweeps/{sweep_id}/cancel")
+
+    def cancel_job(self, job_id: str) -> dict:
+        """``POST /jobs/{id}/cancel``."""
+        return self._json("POST", f"/jobs/{job_id}/cancel")
+
+    def table(self, sweep_id: str) -> list[dict]:
+        """The sweep table as a list of row dicts."""
+        return self._json("GET", f"/sweeps/{sweep_id}/table?format=json")["rows"]
+
+    def table_csv(self, sweep_id: str) -> str:
+        """The sweep table as CSV text."""
+        return self.request("GET", f"/sweeps/{sweep_id}/table?format=csv").decode()
+
+    def dataframe(self, sweep_id: str):
+        """The sweep table as a pandas DataFrame (needs pandas)."""
+        return as_dataframe(self.table(sweep_id))
+
+    def download_result(self, job_id: str, path: str | Path) -> Path:
+        """Save a job's HDF5 result to ``path``."""
+        path = Path(path)
+        path.write_bytes(self.request("GET", f"/jobs/{job_id}/result"))
+        return path
+
+    def wait(self, sweep_id: str, timeout: float | None = None, poll: float = 0.5,
+             progress: bool = True) -> dict:
+        """Wait until every job of the sweep has finished; returns the final sweep state.
+
+        Shows a progress bar of jobs done when ``progress`` and tqdm is
+        installed; raises ``TimeoutError`` after ``timeout`` seconds.
+        """
+        deadline = None if timeout is None else time.monotonic() + timeout
+        bar = _progress_bar(progress)
+        try:
+            while True:
+                info = self.sweep(sweep_id)
+                done, total = info["progress"]["done"], info["progress"]["total"]
+                if bar is not None:
+                    bar.total = total
+                    bar.update(done - bar.n)
+                if info["state"] in TERMINAL:
+                    return info
+                if deadline is not None and time.monotonic() > deadline:
+                    raise TimeoutError(f"sweep {sweep_id} not finished after {timeout} s "
+                                       f"({done}/{total} jobs done)")
+                time.sleep(poll)
+        finally:
+            if bar is not None:
+                bar.close()
+
+    def run_sweep(self, scene: str, vary: dict[str, list], base: dict | None = None,
+                  timeout: float | None = None, progress: bool = True) -> list[dict]:
+        """Submit a sweep, wait for it and return its table rows."""
+        sweep_id = self.submit_sweep(scene, vary, base)["id"]
+        self.wait(sweep_id, timeout=timeout, progress=progress)
+        return self.table(sweep_id)
+
+
+def _progress_bar(enabled: bool):
+    if not enabled:
+        return None
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        return None
+    return tqdm(total=0, unit="job", desc="sweep")
+
+
+def as_dataframe(rows: list[dict]):
+    """A pandas DataFrame of table rows (raises ImportError without pandas)."""
+    import pandas
+
+    return pandas.DataFrame(rows)
+
+
+def free_port(host: str = "127.0.0.1") -> int:
+    """A TCP port that is free on ``host`` right now."""
+    with socket.socket() as sock:
+        sock.bind((host, 0))
+        return sock.getsockname()[1]
+
+
+class EmbeddedService:
+    """``python -m service`` in a subprocess on a free loopback port.
+
+    ``args`` are extra flags (e.g. ``["--executor", "dask", "--scheduler", addr]``);
+    the data directory defaults to a fresh temporary one.  Use as a context
+    manager, or call :meth:`start` and :meth:`stop`.
+    """
+
+    def __init__(self, data_dir: str | Path | None = None, workers: int = 2,
+                 token: str | None = None, args: list[str] | None = None,
+                 env: dict[str, str] | None = None, log: str | Path | None = None,
+                 port: int | None = None, startup_timeout: float = 60.0):
+        self.data_dir = Path(data_dir or tempfile.mkdtemp(prefix="fsi-service-"))
+        self.workers = workers
+        self.token = token
+        self.args = list(args or [])
+        self.env = env
+        self.log = Path(log) if log else self.data_dir / "service.log"
+        self.port = port
+        self.startup_timeout = startup_timeout
+        self.proc: subprocess.Popen | None = None
+
+    @property
+    def url(self) -> str:
+        """Base URL of the running service."""
+        return f"http://127.0.0.1:{self.port}"
+
+    def client(self, **kwargs) -> Client:
+        """A :class:`Client` of this service (with its token)."""
+        return Client(self.url, token=self.token, **kwargs)
+
+    def start(self) -> EmbeddedService:
+        """Start the service and wait until ``/healthz`` answers."""
+        self.port = self.port or free_port()
+        cmd = [sys.executable, "-m", "service", "--host", "127.0.0.1", "--port", str(self.port),
+               "--data-dir", str(self.data_dir), "--workers", str(self.workers),
+               "--log-level", "warning", *self.args]
+        if self.token:
+            cmd += ["--token", self.token]
+        env = dict(os.environ if self.env is None else self.env)
+        root = str(Path(__file__).resolve().parents[1])
+        env["PYTHONPATH"] = (env["PYTHONPATH"] + os.pathsep if env.get("PYTHONPATH") else "") + root
+        self.data_dir.mkdir(parents=True, exist_ok=True)
+        with open(self.log, "ab") as log:
+            self.proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env,
+                                         stdin=subprocess.DEVNULL)
+        self._wait_healthy()
+        return self
+
+    def _wait_healthy(self) -> None:
+        deadline = time.monotonic() + self.startup_timeout
+        probe = Client(self.url, timeout=2)
+        while time.monotonic() < deadline:
+            if self.proc.poll() is not None:
+                raise RuntimeError(f"service exited with code {self.proc.returncode}; see "
+                                   f"{self.log}:\n{self.log.read_text()[-2000:]}")
+            try:
+                probe.health()
+                return
+            except (OSError, ServiceError):
+                time.sleep(0.1)
+        self.stop()
+        raise TimeoutError(f"service did not answer within {self.startup_timeout} s")
+
+    def stop(self, timeout: float = 15.0) -> int | None:
+        """Stop the service (SIGTERM, then SIGKILL); returns its exit code."""
+        if self.proc is None or self.proc.poll() is not None:
+            return None if self.proc is None else self.proc.returncode
+        self.proc.send_signal(signal.SIGTERM)
+        try:
+            return self.proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            return self.proc.wait()
+
+    def kill(self) -> None:
+        """``kill -9`` the service process (its workers exit on their own soon after)."""
+        if self.proc is not None and self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait()
+
+    def __enter__(self) -> EmbeddedService:
+        return self.start()
+
+    def __exit__(self, *exc) -> None:
+        self.stop()

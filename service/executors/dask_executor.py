@@ -1,0 +1,199 @@
+"""Jobs on a Dask distributed cluster, with the service's database as the source of truth.
+
+A dispatcher thread in the service claims queued jobs (no more than the
+cluster has worker threads) and submits each as a task running
+:func:`run_on_worker`.  The task reports progress as Dask events and polls a
+Dask ``Event`` for a cancel request; it returns its outcome together with the
+bytes of its HDF5 result, which the service writes into its own data
+directory, so the cluster needs no shared file system and no database access.
+
+Dask workers must be able to import this repository (``service``, ``models``,
+``workbench``) and should be started with ``OMP_NUM_THREADS=1`` and
+``--nthreads 1`` per solver core.
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import tempfile
+import threading
+import uuid
+from itertools import count
+from pathlib import Path
+from typing import Any
+
+from ..config import Settings
+from ..runner import Throttled, execute
+from ..store import Lease, Store
+
+PROGRESS_TOPIC = "fsi-workbench-progress"
+log = logging.getLogger("service.dask")
+
+
+def cancel_event_name(job_id: str, attempt: int) -> str:
+    """Name of the Dask ``Event`` that asks the task of a job's attempt to stop."""
+    return f"fsi-cancel-{job_id}-{attempt}"
+
+
+def run_on_worker(job: dict[str, Any], threads: int = 1) -> dict[str, Any]:
+    """The Dask task of a job: run it, return its outcome and result file bytes (``h5``)."""
+    from distributed import Event, get_worker
+
+    worker = get_worker()
+    cancel = Event(cancel_event_name(job["id"], job["attempts"]))
+
+    def report(t: float, t_end: float) -> bool:
+        worker.log_event(PROGRESS_TOPIC, {"job": job["id"], "attempt": job["attempts"],
+                                          "t": t, "t_end": t_end})
+        return cancel.is_set()
+
+    with tempfile.TemporaryDirectory(prefix="fsi-job-") as tmp:
+        path = Path(tmp) / "result.h5"
+        outcome = execute(job["scene"], job["params"], path, progress=Throttled(report, 0.5),
+                          out_dir=Path(tmp) / "out", threads=threads)
+        outcome["h5"] = path.read_bytes() if path.exists() else None
+    outcome["dask_worker"] = worker.address
+    return outcome
+
+
+class DaskExecutor:
+    """Sends queued jobs to the Dask scheduler at ``settings.scheduler``."""
+
+    def __init__(self, settings: Settings, store: Store, poll: float = 0.5):
+        self.settings = settings
+        self.store = store
+        self.poll = poll
+        self.instance = uuid.uuid4().hex[:8]
+        self._seq = count()
+        self._inflight: dict[str, tuple[Any, Lease]] = {}
+        self._events: queue.Queue = queue.Queue()
+        self._cancelled: set[str] = set()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self.client = None
+
+    def start(self) -> None:
+        """Connect to the scheduler and start the dispatcher thread."""
+        from distributed import Client
+
+        self.client = Client(self.settings.scheduler, timeout=30, set_as_default=False)
+        self.client.subscribe_topic(PROGRESS_TOPIC, lambda ev: self._events.put(("progress",
+                                                                                 ev[1])))
+        self._thread = threading.Thread(target=self._dispatch, name="fsi-dask-dispatcher",
+                                        daemon=True)
+        self._thread.start()
+
+    # -- the dispatcher thread ------------------------------------------------------------
+
+    def _dispatch(self) -> None:
+        while not self._stop.is_set():
+            try:
+                self._drain(timeout=self.poll)
+                self._forward_cancels()
+                self._submit()
+            except Exception:  # the scheduler may be away for a while: keep going
+                log.exception("dask dispatcher")
+                self._stop.wait(self.poll)
+
+    def _drain(self, timeout: float) -> None:
+        try:
+            item = self._events.get(timeout=timeout)
+        except queue.Empty:
+            return
+        while True:
+            kind, payload = item
+            if kind == "progress":
+                self._progress(payload)
+            else:
+                self._finished(payload)
+            try:
+                item = self._events.get_nowait()
+            except queue.Empty:
+                return
+
+    def _progress(self, msg: dict[str, Any]) -> None:
+        entry = self._inflight.get(msg["job"])
+        if entry is not None and entry[1].attempt == msg["attempt"]:
+            self.store.progress(entry[1], msg["t"], msg["t_end"])
+
+    def _finished(self, job_id: str) -> None:
+        future, lease = self._inflight.pop(job_id)
+        self._cancelled.discard(job_id)
+        try:
+            outcome = future.result()
+        except Exception as exc:  # worker lost, task cancelled by the cluster, ...
+            self.store.requeue(self.settings.max_attempts, f"dask task failed: {exc!r}",
+                               workers=[lease.worker])
+            return
+        finally:
+            self._clear_event(lease)
+        data = outcome.pop("h5", None)
+        outcome.pop("dask_worker", None)
+        tmp = final = None
+        if data is not None:
+            tmp = self.settings.data_dir / "tmp" / f"{job_id}.{lease.worker}.{lease.attempt}.h5"
+            final = self.settings.results_dir / f"{job_id}.h5"
+            tmp.parent.mkdir(parents=True, exist_ok=True)
+            tmp.write_bytes(data)
+        self.store.finish(lease, outcome, tmp, final)
+
+    def _clear_event(self, lease: Lease) -> None:
+        from distributed import Event
+
+        try:
+            Event(cancel_event_name(lease.job_id, lease.attempt), client=self.client).clear()
+        except Exception:
+            log.warning("could not clear the cancel event of job %s", lease.job_id)
+
+    def _forward_cancels(self) -> None:
+        from distributed import Event
+
+        for job_id in self.store.cancel_requested(self._inflight):
+            if job_id not in self._cancelled:
+                lease = self._inflight[job_id][1]
+                Event(cancel_event_name(job_id, lease.attempt), client=self.client).set()
+                self._cancelled.add(job_id)
+
+    def _submit(self) -> None:
+        capacity = sum(self.client.nthreads().values()) - len(self._inflight)
+        for _ in range(max(0, capacity)):
+            worker_id = f"dask-{self.instance}-{next(self._seq)}"
+            job = self.store.claim(worker_id)
+            if job is None:
+                return
+            lease = Lease(job["id"], worker_id, job["attempts"])
+            future = self.client.submit(run_on_worker, job, self.settings.threads,
+                                        key=f"fsi-job-{job['id']}-{job['attempts']}",
+                                        pure=False)
+            self._inflight[job["id"]] = (future, lease)
+            future.add_done_callback(lambda _f, j=job["id"]: self._events.put(("done", j)))
+
+    # -- lifecycle ------------------------------------------------------------------------
+
+    def stop(self) -> None:
+        """Stop dispatching, ask running tasks to stop, requeue their jobs, disconnect."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=10)
+        from distributed import Event
+
+        for future, lease in list(self._inflight.values()):
+            try:
+                Event(cancel_event_name(lease.job_id, lease.attempt), client=self.client).set()
+                future.cancel()
+            except Exception:
+                log.warning("could not cancel the task of job %s", lease.job_id)
+            self.store.release(lease)
+        self._inflight.clear()
+        if self.client is not None:
+            self.client.close()
+
+    def status(self) -> dict[str, Any]:
+        """Executor kind, scheduler, the cluster's workers and the jobs in flight."""
+        try:
+            workers = [{"address": a, "nthreads": n} for a, n in self.client.nthreads().items()]
+        except Exception as exc:
+            workers = [{"error": repr(exc)}]
+        return {"executor": "dask", "scheduler": self.settings.scheduler, "workers": workers,
+                "in_flight": len(self._inflight), "cancelling": len(self._cancelled)}

@@ -1,0 +1,110 @@
+"""Turning a request into validated jobs before anything is queued.
+
+Every job of a sweep is validated with the scene's ``make_config`` up front; a
+single bad value rejects the whole sweep, so nothing of it is enqueued.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+from .store import JobSpec
+
+
+class RequestError(Exception):
+    """A request that names an unknown scene, a bad parameter or value, or a bad sweep shape.
+
+    ``loc`` is where in the request body the problem is (FastAPI style), the
+    other attributes follow :class:`workbench.errors.InputError`.
+    """
+
+    def __init__(self, loc: Sequence[str | int], message: str, param: str | None = None,
+                 value: Any = None, allowed: str | None = None):
+        super().__init__(message)
+        self.loc = list(loc)
+        self.message = message
+        self.param = param
+        self.value = value
+        self.allowed = allowed
+
+    def to_dict(self) -> dict[str, Any]:
+        """One entry of the 422 answer's ``detail`` list."""
+        return {"loc": ["body", *self.loc], "msg": self.message, "type": "invalid_parameter",
+                "param": self.param, "value": self.value, "allowed": self.allowed}
+
+
+def scenes() -> dict:
+    """The registered scenes (``models.SCENES``), loaded on first use."""
+    from models import SCENES
+
+    return SCENES
+
+
+def find_scene(name: str):
+    """The scene called ``name``; :class:`RequestError` at ``scene`` otherwise."""
+    from models import get_scene
+    from workbench.errors import InputError
+
+    try:
+        return get_scene(name)
+    except InputError as err:
+        raise RequestError(["scene"], f"unknown scene {name!r}: allowed is {err.allowed}",
+                           "scene", name, err.allowed) from None
+
+
+def _job(scene, values: Mapping[str, Any], varied: Sequence[str], where) -> JobSpec:
+    from workbench.errors import InputError
+
+    try:
+        cfg = scene.make_config(dict(values))
+    except InputError as err:
+        raise RequestError(where(err.param), str(err), err.param, err.value, err.allowed) from None
+    params = scene.params_of(cfg)
+    return JobSpec(scene=scene.name, params=params, varied={k: params[k] for k in varied},
+                   headline=list(scene.headline(cfg)))
+
+
+def plan_job(scene_name: str, params: Mapping[str, Any]) -> JobSpec:
+    """The validated job of ``POST /jobs``."""
+    scene = find_scene(scene_name)
+    return _job(scene, params, (), lambda p: ["params", p])
+
+
+def plan_sweep(scene_name: str, base: Mapping[str, Any], vary: Mapping[str, Sequence[Any]],
+               max_jobs: int) -> list[JobSpec]:
+    """The validated jobs of ``POST /sweeps``: the cartesian product of ``vary`` over ``base``.
+
+    Raises :class:`RequestError` for an unknown scene, an empty ``vary`` or an
+    empty value list, more than ``max_jobs`` jobs, or any job whose parameters
+    the scene rejects (naming the parameter, the value and what is allowed).
+    """
+    scene = find_scene(scene_name)
+    if not vary:
+        raise RequestError(["vary"], "empty sweep: 'vary' must name at least one parameter "
+                           "with a list of values (use POST /jobs for a single run)")
+    for name, values in vary.items():
+        if len(values) == 0:
+            raise RequestError(["vary", name], f"empty sweep: no values given for "
+                               f"parameter '{name}'", name, [], "a non-empty list of values")
+    total = math.prod(len(v) for v in vary.values())
+    if total > max_jobs:
+        raise RequestError(["vary"], f"sweep too large: {total} jobs, at most {max_jobs} "
+                           "are allowed per sweep", None, total, f"at most {max_jobs} jobs")
+    names = list(vary)
+
+    def where(combo):
+        def loc(param):
+            if param in vary:
+                return ["vary", param, combo[names.index(param)]]
+            return ["base", param]
+        return loc
+
+    jobs = []
+    for combo in itertools.product(*(range(len(vary[n])) for n in names)):
+        values = dict(base)
+        values.update({n: vary[n][i] for n, i in zip(names, combo, strict=True)})
+        jobs.append(_job(scene, values, names, where(combo)))
+    return jobs

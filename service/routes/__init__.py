@@ -1,0 +1,1 @@
+"""The API's routers: scenes, sweeps, jobs and health."""

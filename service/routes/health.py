@@ -1,0 +1,17 @@
+"""``GET /healthz``."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, Request
+
+from ..deps import StoreDep
+from ..schemas import Health
+
+router = APIRouter(tags=["health"])
+
+
+@router.get("/healthz", response_model=Health)
+def healthz(request: Request, store: StoreDep) -> dict:
+    """Liveness: the executor's workers and the number of jobs per state (no token needed)."""
+    return {"status": "ok", "executor": request.app.state.executor.status(),
+            "jobs": store.state_counts()}

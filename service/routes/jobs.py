@@ -1,0 +1,63 @@
+"""Single jobs: submit, look at, download the result of, cancel."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, HTTPException
+from fastapi.responses import FileResponse
+
+from ..deps import SettingsDep, StoreDep
+from ..planning import plan_job
+from ..schemas import JobCreated, JobInfo, JobRequest
+from ..store import Store
+from ..views import job_view
+
+router = APIRouter(tags=["jobs"])
+
+
+def load_job(store: Store, job_id: str) -> dict:
+    """The job ``job_id`` or 404."""
+    job = store.job(job_id)
+    if job is None:
+        raise HTTPException(status_code=404, detail=f"no job {job_id!r}")
+    return job
+
+
+@router.post("/jobs", status_code=201, response_model=JobCreated)
+def submit_job(body: JobRequest, store: StoreDep) -> dict:
+    """Queue a single run after validating its parameters (422 if the scene rejects them)."""
+    job_id = store.create_job(plan_job(body.scene, body.params))
+    return {"id": job_id, "state": "queued"}
+
+
+@router.get("/jobs", response_model=list[JobInfo])
+def list_jobs(store: StoreDep, state: str | None = None, limit: int = 1000) -> list[dict]:
+    """Jobs, oldest first, optionally only those in ``state``."""
+    return [job_view(j) for j in store.jobs(state, limit)]
+
+
+@router.get("/jobs/{job_id}", response_model=JobInfo)
+def get_job(job_id: str, store: StoreDep) -> dict:
+    """A job's state, progress, quantities and error."""
+    return job_view(load_job(store, job_id))
+
+
+@router.get("/jobs/{job_id}/result", response_class=FileResponse,
+            responses={200: {"content": {"application/x-hdf5": {}}}})
+def get_result(job_id: str, store: StoreDep,
+               settings: SettingsDep) -> FileResponse:
+    """The job's HDF5 result (a partial one for a failed job); 404 while there is none."""
+    job = load_job(store, job_id)  # only ids the database knows name a file
+    results = settings.results_dir.resolve()
+    path = (results / f"{job['id']}.h5").resolve()
+    if not job["has_result"] or path.parent != results or not path.is_file():
+        raise HTTPException(status_code=404, detail=f"job {job_id!r} has no result "
+                            f"(state {job['state']})")
+    return FileResponse(path, media_type="application/x-hdf5", filename=f"{job['id']}.h5")
+
+
+@router.post("/jobs/{job_id}/cancel", response_model=JobInfo)
+def cancel_job(job_id: str, store: StoreDep) -> dict:
+    """Cancel a job: a queued one at once, a running one is stopped by its worker."""
+    if store.cancel_job(job_id) is None:
+        raise HTTPException(status_code=404, detail=f"no job {job_id!r}")
+    return job_view(load_job(store, job_id))

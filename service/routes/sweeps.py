@@ -1,0 +1,67 @@
+"""Sweeps: submit, list, look at, tabulate, cancel."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from fastapi import APIRouter, HTTPException
+from fastapi.responses import PlainTextResponse
+
+from ..deps import SettingsDep, StoreDep
+from ..planning import plan_sweep
+from ..schemas import SweepCreated, SweepInfo, SweepRequest, SweepSummary, Table
+from ..store import Store
+from ..views import sweep_summary, sweep_view, table, to_csv
+
+router = APIRouter(tags=["sweeps"])
+
+
+def load_sweep(store: Store, sweep_id: str) -> tuple[dict, list[dict]]:
+    """The sweep ``sweep_id`` and its jobs, or 404."""
+    sweep = store.sweep(sweep_id)
+    if sweep is None:
+        raise HTTPException(status_code=404, detail=f"no sweep {sweep_id!r}")
+    return sweep, store.sweep_jobs(sweep_id)
+
+
+@router.post("/sweeps", status_code=201, response_model=SweepCreated)
+def submit_sweep(body: SweepRequest, store: StoreDep,
+                 settings: SettingsDep) -> dict:
+    """Queue the cartesian product of ``vary`` over ``base``.
+
+    Every job is validated first; any bad value answers 422 and nothing is queued.
+    """
+    jobs = plan_sweep(body.scene, body.base, body.vary, settings.max_sweep_jobs)
+    sweep_id, job_ids = store.create_sweep(body.scene, body.base, body.vary, jobs)
+    return {"id": sweep_id, "job_ids": job_ids, "total": len(job_ids)}
+
+
+@router.get("/sweeps", response_model=list[SweepSummary])
+def list_sweeps(store: StoreDep) -> list[dict]:
+    """All sweeps, newest first, with their state and job counts."""
+    counts = store.sweep_counts()
+    return [sweep_summary(s, counts.get(s["id"], {})) for s in store.sweeps()]
+
+
+@router.get("/sweeps/{sweep_id}", response_model=SweepInfo)
+def get_sweep(sweep_id: str, store: StoreDep) -> dict:
+    """State, progress (jobs done / total, each running job's simulated time) and errors."""
+    return sweep_view(*load_sweep(store, sweep_id))
+
+
+@router.get("/sweeps/{sweep_id}/table", response_model=Table,
+            responses={200: {"content": {"text/csv": {}}}})
+def get_table(sweep_id: str, store: StoreDep, format: Literal["json", "csv"] = "json"):
+    """One row per job: varied parameters, headline quantities, status, wall time, job id."""
+    columns, rows = table(*load_sweep(store, sweep_id))
+    if format == "csv":
+        return PlainTextResponse(to_csv(columns, rows), media_type="text/csv")
+    return {"sweep_id": sweep_id, "columns": columns, "rows": rows}
+
+
+@router.post("/sweeps/{sweep_id}/cancel", response_model=SweepInfo)
+def cancel_sweep(sweep_id: str, store: StoreDep) -> dict:
+    """Cancel every unfinished job of the sweep (running ones are stopped)."""
+    if not store.cancel_sweep(sweep_id):
+        raise HTTPException(status_code=404, detail=f"no sweep {sweep_id!r}")
+    return sweep_view(*load_sweep(store, sweep_id))

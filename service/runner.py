@@ -1,0 +1,104 @@
+"""Running one job's solve: shared by the local worker processes and the Dask tasks.
+
+Nothing here touches the database; the caller turns the returned outcome into
+the job's state.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+THREAD_VARIABLES = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS",
+                    "NGS_NUM_THREADS")
+
+
+def thread_env(threads: int) -> dict[str, str]:
+    """Environment variables limiting numerical libraries to ``threads`` threads."""
+    return dict.fromkeys(THREAD_VARIABLES, str(threads))
+
+
+class Throttled:
+    """Progress callback for ``scene.run`` that forwards at most every ``interval`` seconds.
+
+    ``report(t, t_end)`` returns ``True`` when the solve should stop; then the
+    callback raises :class:`workbench.errors.Cancelled`, which stops the solve.
+    """
+
+    def __init__(self, report: Callable[[float, float], bool], interval: float = 0.25):
+        self.report = report
+        self.interval = interval
+        self._last = float("-inf")
+        self.stopped = False
+
+    def __call__(self, t: float, t_end: float) -> None:
+        now = time.monotonic()
+        if now - self._last < self.interval:
+            return
+        self._last = now
+        if self.report(float(t), float(t_end)):
+            from workbench.errors import Cancelled
+
+            self.stopped = True
+            raise Cancelled("cancel requested")
+
+
+def execute(scene_name: str, params: dict[str, Any], result_file: Path,
+            progress: Callable[[float, float], None] | None = None,
+            out_dir: Path | None = None, threads: int = 1) -> dict[str, Any]:
+    """Run a scene with ``params`` and write its result (or partial result) to ``result_file``.
+
+    Returns the outcome: ``state`` (succeeded, failed or cancelled) and
+    ``quantities``, ``error`` (the solver's typed reason), ``wall_time_s``,
+    ``ndof``.  Exceptions of the solver are turned into a failed outcome;
+    :class:`workbench.errors.Cancelled` into a cancelled one.
+    """
+    from models import get_scene
+    from workbench.errors import Cancelled, NumericalError
+
+    start = time.perf_counter()
+    result = None
+    try:
+        scene = get_scene(scene_name)
+        cfg = scene.make_config(params)
+        result = _run(scene, cfg, progress, out_dir, threads)
+    except Cancelled:
+        return {"state": "cancelled", "wall_time_s": time.perf_counter() - start,
+                "error": {"reason": "cancelled", "message": "cancelled on request"}}
+    except NumericalError as exc:
+        error, result = exc.to_dict(), exc.result
+    except Exception as exc:  # a bug or an unexpected failure of the scene: report, don't die
+        error = {"reason": "internal_error", "message": f"{type(exc).__name__}: {exc}"}
+    else:
+        error = result.summary().get("error")
+    outcome: dict[str, Any] = {"state": "failed" if error else "succeeded", "error": error,
+                               "wall_time_s": time.perf_counter() - start}
+    if result is not None:
+        summary = result.summary()
+        result_file.parent.mkdir(parents=True, exist_ok=True)
+        result.to_hdf5(result_file)
+        outcome.update(quantities=summary["quantities"], ndof=summary["ndof"])
+        if summary["wall_time_s"] is not None:
+            outcome["wall_time_s"] = summary["wall_time_s"]
+        if summary["status"] != "succeeded":
+            outcome["state"] = "failed"
+            outcome["error"] = error or {"reason": "failed", "message": "the run reported failure"}
+    return outcome
+
+
+def _run(scene, cfg, progress, out_dir, threads: int):
+    if threads <= 1:
+        return scene.run(cfg, progress=progress, out_dir=out_dir)
+    import ngsolve
+
+    ngsolve.SetNumThreads(threads)
+    with ngsolve.TaskManager():
+        return scene.run(cfg, progress=progress, out_dir=out_dir)
+
+
+def limit_threads(threads: int) -> None:
+    """Set the thread variables in this process (before numerical libraries load)."""
+    os.environ.update(thread_env(threads))

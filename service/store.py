@@ -1,0 +1,412 @@
+"""Durable state of the service: sweeps and jobs in SQLite (WAL mode).
+
+The database is the single source of truth for job state.  The web process,
+the embedded worker processes and the Dask dispatcher each open their own
+connections; every multi-statement change runs in a ``BEGIN IMMEDIATE``
+transaction, so claiming a job is atomic across processes.
+
+A job's ``worker`` and ``attempts`` columns together are its lease: a worker
+may only report progress on or finish a job while both still hold the values
+it claimed it with.  When a job is requeued (its worker died, the service
+restarted) a late report from the old worker is ignored and its result file
+discarded, so every job ends with at most one result.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import json
+import os
+import sqlite3
+import threading
+import time
+import uuid
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+QUEUED, RUNNING, SUCCEEDED, FAILED, CANCELLED = (
+    "queued", "running", "succeeded", "failed", "cancelled")
+STATES = (QUEUED, RUNNING, SUCCEEDED, FAILED, CANCELLED)
+TERMINAL = (SUCCEEDED, FAILED, CANCELLED)
+
+_SCHEMA = """
+CREATE TABLE IF NOT EXISTS sweeps (
+    id TEXT PRIMARY KEY,
+    scene TEXT NOT NULL,
+    base TEXT NOT NULL,
+    vary TEXT NOT NULL,
+    created_at REAL NOT NULL,
+    cancel_requested INTEGER NOT NULL DEFAULT 0
+);
+CREATE TABLE IF NOT EXISTS jobs (
+    seq INTEGER PRIMARY KEY AUTOINCREMENT,
+    id TEXT NOT NULL UNIQUE,
+    sweep_id TEXT REFERENCES sweeps(id),
+    idx INTEGER NOT NULL DEFAULT 0,
+    scene TEXT NOT NULL,
+    params TEXT NOT NULL,
+    varied TEXT NOT NULL,
+    headline TEXT NOT NULL,
+    state TEXT NOT NULL,
+    attempts INTEGER NOT NULL DEFAULT 0,
+    worker TEXT,
+    created_at REAL NOT NULL,
+    started_at REAL,
+    finished_at REAL,
+    heartbeat REAL,
+    sim_time REAL,
+    end_time REAL,
+    quantities TEXT,
+    error TEXT,
+    wall_time_s REAL,
+    ndof INTEGER,
+    has_result INTEGER NOT NULL DEFAULT 0,
+    cancel_requested INTEGER NOT NULL DEFAULT 0,
+    cancel_requested_at REAL
+);
+CREATE INDEX IF NOT EXISTS jobs_by_state ON jobs(state, seq);
+CREATE INDEX IF NOT EXISTS jobs_by_sweep ON jobs(sweep_id, idx);
+"""
+
+_JSON_COLUMNS = ("params", "varied", "headline", "quantities", "error", "base", "vary")
+
+
+@dataclass(frozen=True)
+class JobSpec:
+    """A validated job, ready to be queued."""
+
+    scene: str
+    params: dict[str, Any]
+    varied: dict[str, Any]
+    headline: list[str]
+
+
+@dataclass(frozen=True)
+class Lease:
+    """What a worker holds while it runs a job: the job id, its worker id and attempt."""
+
+    job_id: str
+    worker: str
+    attempt: int
+
+
+def new_id() -> str:
+    """A fresh random identifier (32 hex digits)."""
+    return uuid.uuid4().hex
+
+
+def _row(row: sqlite3.Row | None) -> dict[str, Any] | None:
+    if row is None:
+        return None
+    out = dict(row)
+    for key in _JSON_COLUMNS:
+        if key in out and out[key] is not None:
+            out[key] = json.loads(out[key])
+    for key in ("has_result", "cancel_requested"):
+        if key in out:
+            out[key] = bool(out[key])
+    return out
+
+
+class Store:
+    """Access to the service database; safe to share between threads of one process."""
+
+    def __init__(self, path: str | Path, timeout: float = 30.0):
+        self.path = Path(path)
+        self.timeout = timeout
+        self._local = threading.local()
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._conn().executescript(_SCHEMA)
+
+    # -- connections -------------------------------------------------------------------
+
+    def _conn(self) -> sqlite3.Connection:
+        conn = getattr(self._local, "conn", None)
+        if conn is None:
+            conn = sqlite3.connect(self.path, timeout=self.timeout, isolation_level=None,
+                                   check_same_thread=False)
+            conn.row_factory = sqlite3.Row
+            conn.execute("PRAGMA journal_mode=WAL")
+            conn.execute("PRAGMA synchronous=NORMAL")
+            conn.execute(f"PRAGMA busy_timeout={int(self.timeout * 1000)}")
+            conn.execute("PRAGMA foreign_keys=ON")
+            self._local.conn = conn
+        return conn
+
+    def close(self) -> None:
+        """Close this thread's connection (others close when their thread ends)."""
+        conn = getattr(self._local, "conn", None)
+        if conn is not None:
+            conn.close()
+            self._local.conn = None
+
+    def _transaction(self):
+        return _Transaction(self._conn())
+
+    def _query(self, sql: str, args: Sequence[Any] = ()) -> list[dict[str, Any]]:
+        return [_row(r) for r in self._conn().execute(sql, args).fetchall()]
+
+    def journal_mode(self) -> str:
+        """The database's journal mode (``"wal"``)."""
+        return self._conn().execute("PRAGMA journal_mode").fetchone()[0]
+
+    # -- submission --------------------------------------------------------------------
+
+    def create_sweep(self, scene: str, base: dict[str, Any], vary: dict[str, list[Any]],
+                     jobs: Sequence[JobSpec]) -> tuple[str, list[str]]:
+        """Queue a sweep and all its jobs in one transaction; returns (sweep id, job ids)."""
+        sweep_id = new_id()
+        now = time.time()
+        with self._transaction() as db:
+            db.execute("INSERT INTO sweeps (id, scene, base, vary, created_at) "
+                       "VALUES (?, ?, ?, ?, ?)",
+                       (sweep_id, scene, json.dumps(base), json.dumps(vary), now))
+            job_ids = [self._insert_job(db, spec, sweep_id, i, now) for i, spec in enumerate(jobs)]
+        return sweep_id, job_ids
+
+    def create_job(self, spec: JobSpec) -> str:
+        """Queue a single job outside any sweep; returns its id."""
+        with self._transaction() as db:
+            return self._insert_job(db, spec, None, 0, time.time())
+
+    @staticmethod
+    def _insert_job(db: sqlite3.Connection, spec: JobSpec, sweep_id: str | None, idx: int,
+                    now: float) -> str:
+        job_id = new_id()
+        db.execute("INSERT INTO jobs (id, sweep_id, idx, scene, params, varied, headline, state, "
+                   "created_at) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                   (job_id, sweep_id, idx, spec.scene, json.dumps(spec.params),
+                    json.dumps(spec.varied), json.dumps(list(spec.headline)), QUEUED, now))
+        return job_id
+
+    # -- reading -----------------------------------------------------------------------
+
+    def job(self, job_id: str) -> dict[str, Any] | None:
+        """One job, or ``None``."""
+        rows = self._query("SELECT * FROM jobs WHERE id = ?", (job_id,))
+        return rows[0] if rows else None
+
+    def sweep(self, sweep_id: str) -> dict[str, Any] | None:
+        """One sweep (without its jobs), or ``None``."""
+        rows = self._query("SELECT * FROM sweeps WHERE id = ?", (sweep_id,))
+        return rows[0] if rows else None
+
+    def sweep_jobs(self, sweep_id: str) -> list[dict[str, Any]]:
+        """The jobs of a sweep, in the order of the cartesian product."""
+        return self._query("SELECT * FROM jobs WHERE sweep_id = ? ORDER BY idx", (sweep_id,))
+
+    def sweeps(self) -> list[dict[str, Any]]:
+        """All sweeps, newest first."""
+        return self._query("SELECT * FROM sweeps ORDER BY created_at DESC")
+
+    def sweep_counts(self) -> dict[str, dict[str, int]]:
+        """Per sweep id, the number of its jobs in each state."""
+        out: dict[str, dict[str, int]] = {}
+        for r in self._conn().execute("SELECT sweep_id, state, COUNT(*) FROM jobs "
+                                      "WHERE sweep_id IS NOT NULL GROUP BY sweep_id, state"):
+            out.setdefault(r[0], {})[r[1]] = r[2]
+        return out
+
+    def jobs(self, state: str | None = None, limit: int = 1000) -> list[dict[str, Any]]:
+        """Jobs, oldest first, optionally only those in ``state``."""
+        if state is None:
+            return self._query("SELECT * FROM jobs ORDER BY seq LIMIT ?", (limit,))
+        return self._query("SELECT * FROM jobs WHERE state = ? ORDER BY seq LIMIT ?",
+                           (state, limit))
+
+    def state_counts(self) -> dict[str, int]:
+        """Number of jobs in each state."""
+        counts = dict.fromkeys(STATES, 0)
+        for r in self._conn().execute("SELECT state, COUNT(*) FROM jobs GROUP BY state"):
+            counts[r[0]] = r[1]
+        return counts
+
+    # -- workers -----------------------------------------------------------------------
+
+    def claim(self, worker: str) -> dict[str, Any] | None:
+        """Atomically take the oldest queued job for ``worker``; ``None`` if none is queued."""
+        now = time.time()
+        with self._transaction() as db:
+            row = db.execute("SELECT id FROM jobs WHERE state = ? ORDER BY seq LIMIT 1",
+                             (QUEUED,)).fetchone()
+            if row is None:
+                return None
+            db.execute("UPDATE jobs SET state = ?, worker = ?, attempts = attempts + 1, "
+                       "started_at = ?, heartbeat = ?, sim_time = NULL, end_time = NULL "
+                       "WHERE id = ?", (RUNNING, worker, now, now, row[0]))
+            return _row(db.execute("SELECT * FROM jobs WHERE id = ?", (row[0],)).fetchone())
+
+    def progress(self, lease: Lease, sim_time: float, end_time: float) -> bool:
+        """Record a running job's simulated time; returns whether a cancel was requested.
+
+        Also returns ``True`` when the lease is lost (the job was requeued or
+        cancelled meanwhile), so the worker stops a solve nobody waits for.
+        """
+        conn = self._conn()
+        cur = conn.execute("UPDATE jobs SET sim_time = ?, end_time = ?, heartbeat = ? "
+                           "WHERE id = ? AND worker = ? AND attempts = ? AND state = ?",
+                           (float(sim_time), float(end_time), time.time(), lease.job_id,
+                            lease.worker, lease.attempt, RUNNING))
+        if cur.rowcount == 0:
+            return True
+        row = conn.execute("SELECT cancel_requested FROM jobs WHERE id = ?",
+                           (lease.job_id,)).fetchone()
+        return bool(row[0])
+
+    def finish(self, lease: Lease, outcome: dict[str, Any], tmp_file: Path | None = None,
+               result_file: Path | None = None) -> bool:
+        """Store a job's outcome if ``lease`` still holds; returns whether it was stored.
+
+        ``outcome`` holds ``state`` and optionally ``quantities``, ``error``,
+        ``wall_time_s``, ``ndof``.  ``tmp_file`` (if any) is renamed to
+        ``result_file`` inside the same transaction; when the lease was lost it
+        is deleted instead.
+        """
+        with self._transaction() as db:
+            held = db.execute("SELECT 1 FROM jobs WHERE id = ? AND worker = ? AND attempts = ? "
+                              "AND state = ?", (lease.job_id, lease.worker, lease.attempt,
+                                                RUNNING)).fetchone()
+            has_file = tmp_file is not None and tmp_file.exists()
+            if not held:
+                if has_file:
+                    tmp_file.unlink()
+                return False
+            if has_file:
+                os.replace(tmp_file, result_file)
+            db.execute("UPDATE jobs SET state = ?, quantities = ?, error = ?, wall_time_s = ?, "
+                       "ndof = ?, has_result = ?, finished_at = ? WHERE id = ?",
+                       (outcome["state"], json.dumps(outcome.get("quantities")),
+                        json.dumps(outcome.get("error")), outcome.get("wall_time_s"),
+                        outcome.get("ndof"), int(has_file), time.time(), lease.job_id))
+            return True
+
+    def release(self, lease: Lease) -> bool:
+        """Put a job back in the queue without counting the attempt (orderly shutdown)."""
+        with self._transaction() as db:
+            cur = db.execute("UPDATE jobs SET state = ?, worker = NULL, attempts = attempts - 1, "
+                             "sim_time = NULL, end_time = NULL WHERE id = ? AND worker = ? "
+                             "AND attempts = ? AND state = ?",
+                             (QUEUED, lease.job_id, lease.worker, lease.attempt, RUNNING))
+            return cur.rowcount == 1
+
+    def requeue(self, max_attempts: int, reason: str, *, workers: Iterable[str] | None = None,
+                keep: Iterable[str] = ()) -> list[str]:
+        """Requeue running jobs whose worker is gone; returns their ids.
+
+        Selects running jobs of the given ``workers`` (all running jobs when
+        ``None``) except those of ``keep``.  A job that used up
+        ``max_attempts`` is marked failed with reason ``worker_lost`` instead.
+        """
+        keep = set(keep)
+        selected = None if workers is None else set(workers)
+        now = time.time()
+        touched = []
+        with self._transaction() as db:
+            rows = db.execute("SELECT id, worker, attempts FROM jobs WHERE state = ?",
+                              (RUNNING,)).fetchall()
+            for job_id, worker, attempts in rows:
+                if worker in keep or (selected is not None and worker not in selected):
+                    continue
+                touched.append(job_id)
+                if attempts < max_attempts:
+                    db.execute("UPDATE jobs SET state = ?, worker = NULL, sim_time = NULL, "
+                               "end_time = NULL WHERE id = ?", (QUEUED, job_id))
+                else:
+                    error = {"reason": "worker_lost", "message": f"{reason}; gave up after "
+                             f"{attempts} attempts", "attempts": attempts}
+                    db.execute("UPDATE jobs SET state = ?, error = ?, finished_at = ? "
+                               "WHERE id = ?", (FAILED, json.dumps(error), now, job_id))
+        return touched
+
+    # -- cancelling --------------------------------------------------------------------
+
+    def cancel_job(self, job_id: str) -> str | None:
+        """Cancel a job: a queued one at once, a running one by asking its worker.
+
+        Returns the job's state afterwards, ``None`` for an unknown job.
+        """
+        now = time.time()
+        with self._transaction() as db:
+            row = db.execute("SELECT state FROM jobs WHERE id = ?", (job_id,)).fetchone()
+            if row is None:
+                return None
+            self._cancel(db, "id = ?", (job_id,), now)
+            return db.execute("SELECT state FROM jobs WHERE id = ?", (job_id,)).fetchone()[0]
+
+    def cancel_sweep(self, sweep_id: str) -> bool:
+        """Cancel all unfinished jobs of a sweep; ``False`` for an unknown sweep."""
+        now = time.time()
+        with self._transaction() as db:
+            cur = db.execute("UPDATE sweeps SET cancel_requested = 1 WHERE id = ?", (sweep_id,))
+            if cur.rowcount == 0:
+                return False
+            self._cancel(db, "sweep_id = ?", (sweep_id,), now)
+            return True
+
+    @staticmethod
+    def _cancel(db: sqlite3.Connection, where: str, args: tuple, now: float) -> None:
+        db.execute(f"UPDATE jobs SET state = ?, finished_at = ? WHERE {where} AND state = ?",
+                   (CANCELLED, now, *args, QUEUED))
+        db.execute(f"UPDATE jobs SET cancel_requested = 1, cancel_requested_at = ? "
+                   f"WHERE {where} AND state = ? AND cancel_requested = 0",
+                   (now, *args, RUNNING))
+
+    def overdue_cancels(self, grace_s: float) -> list[dict[str, Any]]:
+        """Running jobs whose cancel request is older than ``grace_s`` seconds."""
+        return self._query("SELECT * FROM jobs WHERE state = ? AND cancel_requested = 1 "
+                           "AND cancel_requested_at < ?", (RUNNING, time.time() - grace_s))
+
+    def cancel_requested(self, job_ids: Iterable[str]) -> list[str]:
+        """Those of ``job_ids`` that are running with a cancel request."""
+        ids = list(job_ids)
+        if not ids:
+            return []
+        marks = ",".join("?" * len(ids))
+        rows = self._conn().execute(f"SELECT id FROM jobs WHERE id IN ({marks}) AND state = ? "
+                                    "AND cancel_requested = 1", (*ids, RUNNING))
+        return [r[0] for r in rows]
+
+    def force_cancelled(self, lease: Lease) -> bool:
+        """Mark a running job cancelled after its worker was stopped by force."""
+        return self.finish(lease, {"state": CANCELLED, "error": {
+            "reason": "cancelled", "message": "worker stopped by force after a cancel request"}})
+
+
+class _Transaction:
+    """``with`` block running ``BEGIN IMMEDIATE`` ... ``COMMIT`` (``ROLLBACK`` on error)."""
+
+    def __init__(self, conn: sqlite3.Connection):
+        self.conn = conn
+
+    def __enter__(self) -> sqlite3.Connection:
+        self.conn.execute("BEGIN IMMEDIATE")
+        return self.conn
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        self.conn.execute("ROLLBACK" if exc_type else "COMMIT")
+
+
+class DataDirInUse(RuntimeError):
+    """Another service process holds the data directory."""
+
+
+def lock_data_dir(data_dir: Path) -> int:
+    """Take the data directory's exclusive lock for this process; returns the lock's fd.
+
+    The lock is released by the operating system when the process ends, also
+    after ``kill -9``, so a restarted service can take it again.
+    """
+    data_dir.mkdir(parents=True, exist_ok=True)
+    fd = os.open(data_dir / "service.lock", os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        holder = os.read(fd, 64).decode(errors="replace").strip() or "?"
+        os.close(fd)
+        raise DataDirInUse(f"data directory {data_dir} is in use by another service "
+                           f"(pid {holder})") from None
+    os.ftruncate(fd, 0)
+    os.write(fd, str(os.getpid()).encode())
+    return fd

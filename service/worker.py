@@ -1,0 +1,94 @@
+"""A local worker process: claims queued jobs from the database and runs them one at a time.
+
+Started by the service (:mod:`service.executors.local`) as
+``python -m service.worker --data-dir DIR --worker-id ID --parent-pid PID``.
+It exits by itself soon after its parent dies, so a killed service leaves no
+solver running behind; anything it still reports after its job was requeued
+is refused by the job's lease (see :mod:`service.store`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import sys
+import threading
+import time
+from pathlib import Path
+
+from .runner import Throttled, execute, limit_threads
+from .store import CANCELLED, Lease, Store
+
+
+class Worker:
+    """The claim-and-run loop of one worker process."""
+
+    def __init__(self, data_dir: Path, worker_id: str, threads: int = 1, poll: float = 0.2):
+        self.data_dir = data_dir
+        self.worker_id = worker_id
+        self.threads = threads
+        self.poll = poll
+        self.store = Store(data_dir / "service.sqlite3")
+        self.stopping = threading.Event()
+
+    def run_forever(self) -> None:
+        """Claim and run jobs until :attr:`stopping` is set."""
+        while not self.stopping.is_set():
+            job = self.store.claim(self.worker_id)
+            if job is None:
+                self.stopping.wait(self.poll)
+                continue
+            self.run_job(job)
+
+    def run_job(self, job: dict) -> None:
+        """Run one claimed job and store its outcome under its lease."""
+        lease = Lease(job["id"], self.worker_id, job["attempts"])
+        tmp = self.data_dir / "tmp" / f"{job['id']}.{self.worker_id}.{lease.attempt}.h5"
+        final = self.data_dir / "results" / f"{job['id']}.h5"
+        final.parent.mkdir(parents=True, exist_ok=True)
+
+        def report(t: float, t_end: float) -> bool:
+            return self.store.progress(lease, t, t_end) or self.stopping.is_set()
+
+        outcome = execute(job["scene"], job["params"], tmp, progress=Throttled(report),
+                          out_dir=self.data_dir / "outputs" / job["id"], threads=self.threads)
+        if outcome["state"] == CANCELLED and self.stopping.is_set():
+            tmp.unlink(missing_ok=True)
+            self.store.release(lease)
+            return
+        self.store.finish(lease, outcome, tmp, final)
+
+
+def _watch_parent(parent_pid: int, worker: Worker) -> None:
+    """Exit the process when the parent is gone (the service was killed)."""
+    while True:
+        if os.getppid() != parent_pid:
+            os._exit(3)
+        time.sleep(0.5)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``python -m service.worker``."""
+    parser = argparse.ArgumentParser(prog="python -m service.worker")
+    parser.add_argument("--data-dir", type=Path, required=True)
+    parser.add_argument("--worker-id", required=True)
+    parser.add_argument("--parent-pid", type=int, default=None)
+    parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--poll", type=float, default=0.2)
+    args = parser.parse_args(argv)
+    limit_threads(args.threads)
+    worker = Worker(args.data_dir, args.worker_id, args.threads, args.poll)
+    signal.signal(signal.SIGTERM, lambda *_: worker.stopping.set())
+    signal.signal(signal.SIGINT, lambda *_: worker.stopping.set())
+    if args.parent_pid is not None:
+        threading.Thread(target=_watch_parent, args=(args.parent_pid, worker),
+                         daemon=True).start()
+    import models  # noqa: F401  (load the scenes and NGSolve before the first claim)
+
+    worker.run_forever()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,132 @@
+"""End to end: a real service, real worker processes, the real Turek-Hron solver, real HTTP."""
+
+from __future__ import annotations
+
+import os
+import signal
+
+import pytest
+from service_fixtures import (  # noqa: F401
+    STEADY,
+    UNSTEADY,
+    http,
+    start_service,
+    two_workers,
+    wait_for,
+    wait_job,
+    wait_sweep,
+    worker_pid,
+)
+
+
+@pytest.fixture(scope="module")
+def api(two_workers):  # noqa: F811
+    with http(two_workers) as client:
+        yield client
+
+
+def direct_run(params: dict):
+    """The same job run in this process, without the service."""
+    from models import get_scene
+
+    scene = get_scene("turek_hron")
+    return scene.run(scene.make_config(params))
+
+
+def test_sweep_table_matches_direct_runs(api, two_workers, tmp_path):  # noqa: F811
+    from workbench.result import Result
+
+    vary = {"case": ["CSM1", "CSM2"], "order": [2, 3]}
+    created = api.post("/sweeps", json={"scene": "turek_hron", "base": {}, "vary": vary})
+    assert created.status_code == 201 and created.json()["total"] == 4
+    sweep_id = created.json()["id"]
+    sweep = wait_sweep(api, sweep_id)
+    assert sweep["state"] == "succeeded", sweep["errors"]
+    assert sweep["progress"]["done"] == 4 and sweep["errors"] == []
+    table = api.get(f"/sweeps/{sweep_id}/table").json()
+    assert table["columns"] == ["case", "order", "ux_A", "uy_A", "status", "wall_time_s",
+                                "job_id"]
+    for row in table["rows"]:
+        assert row["status"] == "succeeded" and row["wall_time_s"] > 0
+        expected = direct_run({"case": row["case"], "order": row["order"]}).quantities
+        for q in ("ux_A", "uy_A"):
+            assert row[q] == pytest.approx(expected[q], rel=1e-9, abs=1e-14), (row, q)
+        # the HDF5 result holds the same numbers
+        path = tmp_path / f"{row['job_id']}.h5"
+        download = api.get(f"/jobs/{row['job_id']}/result")
+        assert download.status_code == 200
+        path.write_bytes(download.content)
+        result = Result.from_hdf5(path)
+        assert result.status == "succeeded" and result.params["case"] == row["case"]
+        assert result.quantities["uy_A"] == pytest.approx(row["uy_A"])
+    # the embedded workers ran with one thread each
+    assert api.get("/healthz").json()["executor"]["threads_per_worker"] == 1
+
+
+def test_table_fills_while_jobs_run(api):
+    created = api.post("/sweeps", json={"scene": "turek_hron", "base": UNSTEADY,
+                                        "vary": {"end_time": [0.05, 1.5]}}).json()
+    long_job = created["job_ids"][1]
+    wait_job(api, created["job_ids"][0])
+
+    def progressing():
+        sweep = api.get(f"/sweeps/{created['id']}").json()
+        return [r for r in sweep["progress"]["running"] if r["sim_time"]] and sweep
+    sweep = wait_for(progressing, 60, what="progress of the long job")
+    running = sweep["progress"]["running"][0]
+    assert running["id"] == long_job and running["end_time"] == pytest.approx(1.5)
+    assert 0 < running["fraction"] < 1
+    rows = api.get(f"/sweeps/{created['id']}/table").json()["rows"]
+    assert rows[0]["status"] == "succeeded" and rows[0]["uy_A_mean"] is not None
+    assert rows[1]["status"] == "running" and rows[1]["uy_A_mean"] is None
+    api.post(f"/sweeps/{created['id']}/cancel")
+    assert wait_sweep(api, created["id"])["state"] == "cancelled"
+
+
+def test_cancel_stops_a_running_solve(api):
+    job_id = api.post("/jobs", json={"scene": "turek_hron", "params": UNSTEADY}).json()["id"]
+    job = wait_for(lambda: (j := api.get(f"/jobs/{job_id}").json())["progress"]["sim_time"]
+                   and j, 60, what="the solve to report progress")
+    pid = worker_pid(api, job["worker"])
+    assert api.post(f"/jobs/{job_id}/cancel").json()["cancel_requested"] is True
+    job = wait_job(api, job_id, timeout=15)
+    assert job["state"] == "cancelled"
+    assert job["error"]["message"] == "cancelled on request"  # stopped by the solver loop
+    assert job["progress"]["sim_time"] < UNSTEADY["end_time"] / 2
+    os.kill(pid, 0)  # the worker survived the cancel and takes the next job
+    nxt = api.post("/jobs", json={"scene": "turek_hron", "params": STEADY}).json()["id"]
+    assert wait_job(api, nxt)["state"] == "succeeded"
+
+
+def test_killed_worker_job_is_requeued_and_finishes(api):
+    params = {**UNSTEADY, "end_time": 0.6}
+    job_id = api.post("/jobs", json={"scene": "turek_hron", "params": params}).json()["id"]
+    job = wait_for(lambda: (j := api.get(f"/jobs/{job_id}").json())["progress"]["sim_time"]
+                   and j, 60, what="the solve to report progress")
+    killed = job["worker"]
+    os.kill(worker_pid(api, killed), signal.SIGKILL)
+    job = wait_job(api, job_id)
+    assert job["state"] == "succeeded" and job["attempts"] == 2 and job["worker"] != killed
+    workers = api.get("/healthz").json()["executor"]["workers"]
+    assert len(workers) == 2 and all(w["alive"] for w in workers)
+
+
+def test_service_killed_mid_sweep_recovers(start_service):  # noqa: F811
+    svc = start_service(workers=2)
+    with http(svc) as api:
+        vary = {"end_time": [0.05, 0.3, 0.06, 0.07]}
+        created = api.post("/sweeps", json={"scene": "turek_hron", "base": UNSTEADY,
+                                            "vary": vary}).json()
+        wait_for(lambda: api.get(f"/sweeps/{created['id']}").json()["progress"]["running"],
+                 60, what="a running job")
+    svc.kill()
+    svc2 = start_service(workers=2)
+    with http(svc2) as api:
+        sweep = wait_sweep(api, created["id"])
+        assert sweep["state"] == "succeeded" and sweep["job_ids"] == created["job_ids"]
+        jobs = [api.get(f"/jobs/{j}").json() for j in created["job_ids"]]
+        assert all(j["result"] for j in jobs)
+        assert max(j["attempts"] for j in jobs) == 2  # the interrupted one ran again
+    results = sorted(p.name for p in (svc2.data_dir / "results").iterdir())
+    assert results == sorted(f"{j}.h5" for j in created["job_ids"])  # each exactly once
+    assert not list((svc2.data_dir / "tmp").glob("*.h5"))
