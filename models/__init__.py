@@ -21,14 +21,26 @@ def _load() -> dict[str, Scene]:
     return out
 
 
-SCENES: dict[str, Scene] = _load()
+_SCENES: dict[str, Scene] | None = None
+
+
+def __getattr__(name: str):
+    # ``models.SCENES`` is built on first use, so importing one scene module
+    # does not import them all
+    global _SCENES
+    if name == "SCENES":
+        if _SCENES is None:
+            _SCENES = _load()
+        return _SCENES
+    raise AttributeError(f"module 'models' has no attribute {name!r}")
 
 
 def get_scene(name: str) -> Scene:
     """The scene called ``name``; InputError listing the known ones otherwise."""
     from workbench.errors import InputError
 
+    scenes = __getattr__("SCENES")
     try:
-        return SCENES[name]
+        return scenes[name]
     except KeyError:
-        raise InputError("scene", name, "one of " + ", ".join(sorted(SCENES))) from None
+        raise InputError("scene", name, "one of " + ", ".join(sorted(scenes))) from None

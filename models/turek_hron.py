@@ -22,8 +22,11 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from workbench.errors import InputError
-from workbench.params import param
+from workbench.params import as_dict, param
+from workbench.scene import Scene
 
 CASE_NAMES = ("CSM1", "CSM2", "CSM3", "CFD1", "CFD2", "CFD3", "FSI1", "FSI2", "FSI3")
 
@@ -108,3 +111,167 @@ class Config:
         """Cross-parameter checks (after each value passed its own range)."""
         if not self.steady and self.time_step > self.t_end:
             raise InputError("dt", self.dt, f"a time step no larger than end_time = {self.t_end}")
+
+
+# ----------------------------------------------------------------- geometry
+L_CHANNEL, H_CHANNEL = 2.5, 0.41
+CYL_CENTER, CYL_RADIUS = (0.2, 0.2), 0.05
+FLAG_X0, FLAG_X1, FLAG_Y0, FLAG_Y1 = 0.2489897948556636, 0.6, 0.19, 0.21
+POINT_A = (0.6, 0.2)
+
+#: Element sizes of level 0 (m): far field, cylinder, flag, and at the flag's corners.
+H_FAR, H_NEAR, H_FLAG, H_CORNER = 0.04, 0.012, 0.008, 0.001
+
+
+def make_mesh(physics: str, order: int, level: int = 0):
+    """The benchmark mesh for ``physics`` ("fsi", "fluid" or "solid"), curved to ``order``.
+
+    Regions ``fluid`` and ``solid``; boundaries ``inlet``, ``outlet``,
+    ``wall``, ``cylinder`` (fluid on the cylinder), ``interface`` (fluid on
+    the flag; a rigid wall in the fluid-only cases) and ``clamp`` (flag on
+    the cylinder).  Each level halves every element size.
+    """
+    from netgen.occ import Circle, Glue, MoveTo, OCCGeometry, Rectangle, X
+    from ngsolve import Mesh
+
+    s = 0.5**level
+    channel = Rectangle(L_CHANNEL, H_CHANNEL).Face()
+    channel.edges.name = "wall"
+    channel.edges.Min(X).name = "inlet"
+    channel.edges.Max(X).name = "outlet"
+    cyl = Circle(CYL_CENTER, CYL_RADIUS).Face()
+    cyl.edges.name = "cylinder"
+    cyl.edges.maxh = H_NEAR * s
+    # the flag rectangle starts inside the circle; cutting it gives the exact clamp arc
+    flag = MoveTo(0.24, FLAG_Y0).Rectangle(FLAG_X1 - 0.24, FLAG_Y1 - FLAG_Y0).Face()
+    flag.edges.name = "interface"
+    flag = flag - cyl
+    for e in flag.edges:  # the arc pieces (the circle's seam lies on it) keep the circle's name
+        if e.name == "cylinder":
+            e.name = "clamp"
+    flag.edges.maxh = H_FLAG * s
+    flag.faces.name = "solid"
+    flag.faces.maxh = H_FLAG * s
+    fluid = channel - cyl - flag
+    fluid.faces.name = "fluid"
+    shape = {"fsi": lambda: Glue([fluid, flag]), "fluid": lambda: fluid,
+             "solid": lambda: flag}[physics]()
+    from netgen.meshing import MeshingParameters
+
+    mp = MeshingParameters(maxh=H_FAR * s, grading=0.25)
+    for cx, cy in ((FLAG_X0, FLAG_Y0), (FLAG_X0, FLAG_Y1), (FLAG_X1, FLAG_Y0), (FLAG_X1, FLAG_Y1)):
+        mp.RestrictH(x=cx, y=cy, z=0.0, h=H_CORNER * s)  # the flag's corners are singular
+    mesh = Mesh(OCCGeometry(shape, dim=2).GenerateMesh(mp))
+    mesh.Curve(order)
+    return mesh
+
+
+# -------------------------------------------------------------------- build
+def _inflow(U: float, steady: bool):
+    """Parabolic inflow of mean velocity U, ramped by (1 - cos(pi t / 2)) / 2 for t < 2 s."""
+    from ngsolve import CoefficientFunction, IfPos, cos, y
+
+    H = H_CHANNEL
+    profile = 1.5 * U * y * (H - y) / (H / 2) ** 2
+
+    def bc(t):
+        if steady:
+            return CoefficientFunction((profile, 0.0))
+        ramp = IfPos(2.0 - t, 0.5 * (1 - cos(np.pi * t / 2)), 1.0)
+        return CoefficientFunction((profile * ramp, 0.0))
+
+    return bc
+
+
+def build(config: Config):
+    """The mesh and the :class:`~workbench.problem.MonolithicProblem` of a case."""
+    from workbench.fluid import FluidModel
+    from workbench.materials import StVenantKirchhoff
+    from workbench.problem import BoundaryConditions, MonolithicProblem
+    from workbench.solid import SolidModel
+
+    c = config.data
+    mesh = make_mesh(c.physics, config.order, config.level)
+    fluid = solid = None
+    if c.physics in ("fluid", "fsi"):
+        fluid = FluidModel(rho=c.rho_f, nu=c.nu_f)
+    if c.physics in ("solid", "fsi"):
+        mat = StVenantKirchhoff.from_shear(c.mu_s, c.nu_s, c.rho_s)
+        solid = SolidModel({"solid": mat}, body_force=(0.0, -c.gravity) if c.gravity else None)
+    if c.physics == "solid":
+        bcs = BoundaryConditions(velocity_dirichlet="clamp", displacement_dirichlet="clamp")
+    else:
+        walls = "inlet|wall|cylinder" + ("|interface" if c.physics == "fluid" else "|clamp")
+        bcs = BoundaryConditions(
+            velocity_dirichlet=walls,
+            displacement_dirichlet="inlet|wall|outlet|cylinder|clamp" if solid else "",
+            velocity={"inlet": _inflow(c.U, c.steady)},
+            forces={"body": "cylinder|interface"})
+    problem = MonolithicProblem(mesh, order=config.order, fluid=fluid, solid=solid, bcs=bcs,
+                                steady=c.steady, extension=config.extension)
+    return mesh, problem
+
+
+# ---------------------------------------------------------------------- run
+def quantity_names(config: Config) -> tuple[str, ...]:
+    """The headline quantity keys of a case."""
+    physics = config.data.physics
+    base = (("ux_A", "uy_A") if physics != "fluid" else ()) + \
+        (("drag", "lift") if physics != "solid" else ())
+    if config.steady:
+        return base
+    return tuple(f"{q}_{s}" for q in base for s in ("mean", "amplitude", "frequency"))
+
+
+def reference_values(case: str, source: str = "featflow_fine") -> dict[str, float]:
+    """Published values of a case flattened to quantity keys (``uy_A_amplitude``, ...).
+
+    ``source`` is ``"featflow_fine"`` (falls back to ``"turek_hron_2006"``
+    where no finer values exist) or ``"turek_hron_2006"``.
+    """
+    ref = REFERENCE["cases"][case]
+    vals = ref.get(source) or ref["turek_hron_2006"]
+    out = {}
+    for q, v in vals.items():
+        if isinstance(v, dict):
+            out.update({f"{q}_{k}": float(x) for k, x in v.items()})
+        else:
+            out[q] = float(v)
+    return out
+
+
+def run(config: Config, progress=None, out_dir=None):
+    """Run a case; returns a :class:`workbench.result.Result`.
+
+    Raises :class:`workbench.errors.NumericalError` with the partial result
+    attached (``err.result``) when the solve fails.
+    """
+    from workbench.runner import Recorder, finish_run
+
+    mesh, problem = build(config)
+    rec = Recorder(scene="turek_hron", params=as_dict(config), problem=problem, out_dir=out_dir,
+                   vtk=config.vtk, vtk_every=config.vtk_every)
+    pointA = rec.point(POINT_A) if problem.has_d else None
+
+    def record(step: int, t: float) -> None:
+        row = {"time": t}
+        if pointA is not None:
+            ux, uy = pointA(problem.component("d"))
+            row.update(ux_A=ux, uy_A=uy)
+        forces = problem.forces()
+        if "body" in forces:
+            row.update(drag=forces["body"][0], lift=forces["body"][1])
+        rec.add(step, row)
+
+    def quantities(series):
+        if config.steady:
+            return {q: float(series[q][-1]) for q in quantity_names(config)}
+        return rec.periodic(series, [q for q in ("ux_A", "uy_A", "drag", "lift") if q in series])
+
+    return finish_run(rec, config, record, quantities, progress=progress,
+                      reference=reference_values(config.case))
+
+
+SCENE = Scene(name="turek_hron",
+              summary="Turek-Hron FSI benchmark: CSM1-3, CFD1-3, FSI1-3 (verification)",
+              config=Config, run=run, headline=quantity_names)

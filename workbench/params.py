@@ -38,7 +38,8 @@ class ParamSpec:
             return "one of " + ", ".join(str(c) for c in self.choices)
         if self.kind is bool:
             return "true or false"
-        lo = "" if self.min is None else (f"> {self.min}" if self.min_exclusive else f">= {self.min}")
+        op = ">" if self.min_exclusive else ">="
+        lo = "" if self.min is None else f"{op} {self.min}"
         hi = "" if self.max is None else f"<= {self.max}"
         rng = " and ".join(s for s in (lo, hi) if s)
         kind = {int: "an integer", float: "a number", str: "a string"}.get(self.kind, "a value")

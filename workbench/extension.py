@@ -1,0 +1,59 @@
+"""Mesh extension: how the fluid mesh follows the solid.
+
+In the fluid the displacement unknown carries no physics; it extends the
+solid's interface displacement into the fluid so that the ALE map stays
+regular.  An extension is a function ``(d, z, mesh) -> integrand`` over the
+fluid region, registered by name in :data:`EXTENSIONS`.
+
+The integrand is scaled by a tiny factor :data:`SCALE`: the interface rows
+of the displacement are shared with the solid's kinematic equation, and the
+extension must not perturb it.  The scaling leaves the extension itself
+unchanged (its rows are homogeneous).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from ngsolve import Grad, InnerProduct, specialcf
+
+#: Weight of the extension rows relative to the physical equations.
+SCALE = 1e-12
+
+Extension = Callable[..., object]
+EXTENSIONS: dict[str, Extension] = {}
+
+
+def register(name: str):
+    """Decorator adding an extension operator to :data:`EXTENSIONS`."""
+
+    def deco(fn: Extension) -> Extension:
+        EXTENSIONS[name] = fn
+        return fn
+
+    return deco
+
+
+@register("harmonic")
+def harmonic(d, z, mesh):
+    """Plain harmonic extension: (grad d, grad z)."""
+    return SCALE * InnerProduct(Grad(d), Grad(z))
+
+
+@register("harmonic_meshdep")
+def harmonic_meshdep(d, z, mesh):
+    """Harmonic extension with stiffness 1/h: small elements (near the solid) move stiffly.
+
+    The larger elements away from the interface absorb the deformation, which
+    keeps the finely resolved boundary layer next to the solid intact.
+    """
+    h = specialcf.mesh_size
+    return SCALE * (1.0 / h) * InnerProduct(Grad(d), Grad(z))
+
+
+def get_extension(name: str) -> Extension:
+    """The extension operator registered as ``name``."""
+    try:
+        return EXTENSIONS[name]
+    except KeyError:
+        raise KeyError(f"unknown mesh extension {name!r}; known: {sorted(EXTENSIONS)}") from None

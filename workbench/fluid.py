@@ -1,0 +1,78 @@
+"""Incompressible Newtonian flow in the ALE reference configuration.
+
+With the mesh map F = I + grad d and J = det F, the momentum and mass
+balances pulled back to the reference domain read, per unit reference
+volume (Taylor-Hood velocity v, pressure p; tests w, q):
+
+    rho J (dv/dt|_X - grad v F^{-1} d_t) . w + rho J (grad v F^{-1} v) . w
+      + J sigma F^{-T} : grad w = 0,       J tr(grad v F^{-1}) q = 0,
+    sigma = -p I + rho nu (grad v F^{-1} + F^{-T} grad v^T).
+
+These functions return the integrands; the time discretisation combines them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ngsolve import Grad, InnerProduct, Trace
+
+
+@dataclass(frozen=True)
+class FluidModel:
+    """An incompressible Newtonian fluid.
+
+    Attributes
+    ----------
+    rho:
+        Density (kg/m^3).
+    nu:
+        Kinematic viscosity (m^2/s).
+    convection:
+        Include the convective term (switch off for Stokes-like flow).
+    region:
+        Material name (regex) of the fluid region of the mesh.
+    """
+
+    rho: float
+    nu: float
+    convection: bool = True
+    region: str = "fluid"
+
+    @property
+    def mu(self) -> float:
+        """Dynamic viscosity (Pa s)."""
+        return self.rho * self.nu
+
+
+def momentum(model: FluidModel, v, w, kin):
+    """Viscous and convective part of the momentum residual (no pressure, no time derivative).
+
+    ``kin`` holds J and F^{-1} of the mesh map at the same time level as
+    ``v``.  This is the part the theta scheme weights.
+    """
+    J, Finv = kin.J, kin.Finv
+    gv = Grad(v) * Finv
+    gw = Grad(w) * Finv
+    out = J * model.mu * InnerProduct(gv + gv.trans, gw)
+    if model.convection:
+        out = out + model.rho * J * InnerProduct(gv * v, w)
+    return out
+
+
+def pressure_term(p, w, kin):
+    """-J p tr(grad w F^{-1}): the pressure, always implicit."""
+    return -kin.J * p * Trace(Grad(w) * kin.Finv)
+
+
+def continuity(v, q, kin):
+    """-J tr(grad v F^{-1}) q: incompressibility, always implicit."""
+    return -kin.J * Trace(Grad(v) * kin.Finv) * q
+
+
+def time_derivative(model: FluidModel, v, v_old, w, dt, J_mass, kin=None, d=None, d_old=None):
+    """rho J (v - v_old)/dt . w, minus the ALE mesh-velocity convection when the mesh moves."""
+    out = model.rho * J_mass * InnerProduct(v - v_old, w) / dt
+    if d is not None:
+        out = out - model.rho * kin.J * InnerProduct(Grad(v) * kin.Finv * (d - d_old), w) / dt
+    return out

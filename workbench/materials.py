@@ -1,0 +1,175 @@
+"""Hyperelastic solids, each defined by its strain-energy density.
+
+A material is a small frozen dataclass with a density ``rho`` (kg/m^3) and an
+``energy(F, E_active=None)`` method returning the strain energy per unit
+reference volume as an NGSolve CoefficientFunction of the deformation gradient
+``F``.  The first Piola-Kirchhoff stress follows by symbolic differentiation,
+:func:`first_piola`, so a new material is one energy function.
+
+``E_active`` is an active (eigen)strain: the energy is evaluated at the
+elastic part ``E - E_active`` of the Green-Lagrange strain, so the stress is
+``S = dW/dE (E - E_active)`` -- the hook actuators use (piezo fibres,
+muscles).  Materials that depend on invariants (Neo-Hooke, Yeoh) take the
+active part as a multiplicative stretch instead; see their docstrings.
+
+Two-dimensional meshes are plane strain (the out-of-plane stretch is 1)
+unless a material says otherwise.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from ngsolve import CoefficientFunction, Det, Id, InnerProduct, Inv, Trace, log
+
+from .kinematics import green_lagrange
+
+
+def lame(E: float, nu: float) -> tuple[float, float]:
+    """Lame constants (mu, lambda) from Young's modulus and Poisson's ratio."""
+    return E / (2 * (1 + nu)), E * nu / ((1 + nu) * (1 - 2 * nu))
+
+
+def first_piola(material, F, E_active=None):
+    """First Piola-Kirchhoff stress P = dW/dF, by symbolic differentiation."""
+    Fv = F.MakeVariable()
+    return material.energy(Fv, E_active).Diff(Fv)
+
+
+def _active(F, E_active):
+    E = green_lagrange(F)
+    return E if E_active is None else E - E_active
+
+
+@dataclass(frozen=True)
+class StVenantKirchhoff:
+    """St. Venant-Kirchhoff: W = mu E:E + lambda/2 tr(E)^2.
+
+    Parameters: ``mu``, ``lam`` (Pa), ``rho`` (kg/m^3).
+    """
+
+    mu: float
+    lam: float
+    rho: float = 0.0
+
+    @classmethod
+    def from_young(cls, E: float, nu: float, rho: float = 0.0) -> StVenantKirchhoff:
+        mu, lam = lame(E, nu)
+        return cls(mu, lam, rho)
+
+    @classmethod
+    def from_shear(cls, mu: float, nu: float, rho: float = 0.0) -> StVenantKirchhoff:
+        """From the shear modulus and Poisson's ratio (the Turek-Hron data)."""
+        return cls(mu, 2 * mu * nu / (1 - 2 * nu), rho)
+
+    def energy(self, F, E_active=None):
+        E = _active(F, E_active)
+        return self.mu * InnerProduct(E, E) + 0.5 * self.lam * Trace(E) ** 2
+
+
+def _invariants(F, E_active):
+    """(I1 of C, J) including the plane-strain out-of-plane stretch.
+
+    An active strain enters multiplicatively, F_e = F F_a^{-1} with
+    F_a = sqrt(I + 2 E_active) approximated by I + E_active (small active strains).
+    """
+    dim = F.dims[0]
+    Fe = F if E_active is None else F * Inv(Id(dim) + E_active)
+    C = Fe.trans * Fe
+    return Trace(C) + (3 - dim), Det(Fe)
+
+
+@dataclass(frozen=True)
+class NeoHooke:
+    """Compressible Neo-Hooke: W = mu/2 (I1 - 3) - mu ln J + lambda/2 (ln J)^2."""
+
+    mu: float
+    lam: float
+    rho: float = 0.0
+
+    @classmethod
+    def from_young(cls, E: float, nu: float, rho: float = 0.0) -> NeoHooke:
+        mu, lam = lame(E, nu)
+        return cls(mu, lam, rho)
+
+    def energy(self, F, E_active=None):
+        I1, J = _invariants(F, E_active)
+        return 0.5 * self.mu * (I1 - 3) - self.mu * log(J) + 0.5 * self.lam * log(J) ** 2
+
+
+@dataclass(frozen=True)
+class Yeoh:
+    """Yeoh: W = sum_i C_i (I1bar - 3)^i + kappa/2 (J - 1)^2, I1bar = J^(-2/3) I1.
+
+    ``c1, c2, c3`` (Pa) are the deviatoric coefficients, ``kappa`` (Pa) the
+    bulk modulus of the volumetric penalty (choose kappa >> c1 for a nearly
+    incompressible silicone).
+    """
+
+    c1: float
+    c2: float = 0.0
+    c3: float = 0.0
+    kappa: float = 0.0
+    rho: float = 0.0
+
+    def energy(self, F, E_active=None):
+        I1, J = _invariants(F, E_active)
+        x = J ** (-2.0 / 3.0) * I1 - 3
+        return self.c1 * x + self.c2 * x**2 + self.c3 * x**3 + 0.5 * self.kappa * (J - 1) ** 2
+
+
+@dataclass(frozen=True)
+class OrthotropicSVK:
+    """Orthotropic St. Venant-Kirchhoff: W = 1/2 E : C : E, axes aligned with x, y (, z).
+
+    ``stiffness`` is the Voigt stiffness matrix (Pa) with engineering shear
+    strains: 3x3 (xx, yy, xy) in 2D, 6x6 (xx, yy, zz, yz, xz, xy) in 3D.  Use
+    :meth:`plane_stress` for a laminate ply in 2D and :meth:`from_engineering`
+    in 3D.
+    """
+
+    stiffness: tuple
+    rho: float = 0.0
+
+    @classmethod
+    def plane_stress(cls, Ex: float, Ey: float, nu_xy: float, G: float,
+                     rho: float = 0.0) -> OrthotropicSVK:
+        """Plane-stress reduced stiffness of an orthotropic ply (nu_yx = nu_xy Ey / Ex)."""
+        nu_yx = nu_xy * Ey / Ex
+        den = 1 - nu_xy * nu_yx
+        Q = ((Ex / den, nu_yx * Ex / den, 0.0), (nu_yx * Ex / den, Ey / den, 0.0),
+             (0.0, 0.0, G))
+        return cls(Q, rho)
+
+    @classmethod
+    def from_engineering(cls, Ex, Ey, Ez, nu_xy, nu_xz, nu_yz, Gxy, Gxz, Gyz,
+                         rho: float = 0.0) -> OrthotropicSVK:
+        """3D stiffness from the engineering constants (compliance inverted)."""
+        S = np.zeros((6, 6))
+        S[0, 0], S[1, 1], S[2, 2] = 1 / Ex, 1 / Ey, 1 / Ez
+        S[0, 1] = S[1, 0] = -nu_xy / Ex
+        S[0, 2] = S[2, 0] = -nu_xz / Ex
+        S[1, 2] = S[2, 1] = -nu_yz / Ey
+        S[3, 3], S[4, 4], S[5, 5] = 1 / Gyz, 1 / Gxz, 1 / Gxy
+        C = np.linalg.inv(S)
+        return cls(tuple(tuple(float(c) for c in row) for row in C), rho)
+
+    def energy(self, F, E_active=None):
+        E = _active(F, E_active)
+        dim = F.dims[0]
+        if dim == 2:
+            e = [E[0, 0], E[1, 1], 2 * E[0, 1]]
+        else:
+            e = [E[0, 0], E[1, 1], E[2, 2], 2 * E[1, 2], 2 * E[0, 2], 2 * E[0, 1]]
+        C = self.stiffness
+        n = len(e)
+        if len(C) != n:
+            raise ValueError(f"stiffness is {len(C)}x{len(C)}, a {dim}D mesh needs {n}x{n}")
+        W = CoefficientFunction(0.0)
+        for i in range(n):
+            for j in range(n):
+                if C[i][j] != 0.0:
+                    W = W + 0.5 * C[i][j] * e[i] * e[j]
+        return W
+

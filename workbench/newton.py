@@ -1,0 +1,167 @@
+"""Newton's method with Jacobian reuse, damping and divergence detection."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from ngsolve import Norm, Projector
+
+from .errors import NewtonDivergence
+
+
+@dataclass
+class NewtonStats:
+    """What one nonlinear solve did."""
+
+    iterations: int = 0
+    factorizations: int = 0
+    residuals: list[float] = field(default_factory=list)
+
+
+@dataclass
+class NewtonSettings:
+    """Tolerances, damping and the Jacobian-reuse policy.
+
+    Converged when the residual (over free dofs) is below
+    ``max(atol, rtol * r0)``, ``r0`` the residual at the start of the solve.
+
+    Steps are controlled by the affine-invariant natural monotonicity test:
+    a step ``x - omega du`` is accepted when the simplified correction
+    ``|J^{-1} R(x - omega du)|`` is smaller than ``(1 - omega/4) |du|``; the
+    residual norm itself is not a usable merit function for slender
+    structures, whose membrane residual grows quadratically along a perfectly
+    good Newton step.  A failing test halves ``omega`` (down to
+    ``min_damping``).  With ``reuse`` the factorised Jacobian is kept across
+    iterations and solves, and refreshed when the contraction ``theta =
+    |du_next| / |du|`` exceeds ``slow_rate`` or the test fails on an old
+    Jacobian.
+    """
+
+    rtol: float = 1e-8
+    atol: float = 1e-10
+    max_iterations: int = 25
+    reuse: bool = True
+    slow_rate: float = 0.25
+    min_damping: float = 1.0 / 64
+
+
+class Newton:
+    """Damped (quasi-)Newton solver for ``R(x) = a.Apply(x) + rhs = 0`` on the free dofs.
+
+    Parameters
+    ----------
+    a:
+        Nonlinear NGSolve BilinearForm (the implicit part of the residual).
+    rhs:
+        LinearForm whose vector is added to ``a.Apply(x)`` (explicit,
+        old-level terms and loads), or None.
+    x:
+        GridFunction holding the iterate; Dirichlet values must already be set.
+    freedofs:
+        BitArray of the unknowns.
+    solver:
+        Sparse direct solver name for ``Inverse``.
+    """
+
+    def __init__(self, a, rhs, x, freedofs, solver: str, settings: NewtonSettings | None = None):
+        self.a, self.rhs, self.x = a, rhs, x
+        self.freedofs = freedofs
+        self.solver = solver
+        self.settings = settings or NewtonSettings()
+        self.inv = None
+        self._proj = Projector(freedofs, True)
+        vec = x.vec
+        self._r = vec.CreateVector()
+        self._du = vec.CreateVector()
+        self._du_bar = vec.CreateVector()
+        self._x0 = vec.CreateVector()
+        self._tmp = vec.CreateVector()
+        self.total_factorizations = 0
+
+    def residual_norm(self) -> float:
+        """Evaluate the residual at the current iterate into ``self._r``; its free-dof norm."""
+        self.a.Apply(self.x.vec, self._r)
+        if self.rhs is not None:
+            self._r.data += self.rhs.vec
+        self._tmp.data = self._proj * self._r
+        return Norm(self._tmp)
+
+    def factorize(self) -> None:
+        """Assemble the Jacobian at the current iterate and factorise it."""
+        self.a.AssembleLinearization(self.x.vec)
+        self.inv = self.a.mat.Inverse(self.freedofs, inverse=self.solver)
+        self.total_factorizations += 1
+
+    def invalidate(self) -> None:
+        """Forget the factorisation (e.g. after the time step changed)."""
+        self.inv = None
+
+    def solve(self, *, time: float = 0.0, step: int = 0) -> NewtonStats:
+        """Iterate to convergence; raise :class:`NewtonDivergence` if it fails."""
+        s = self.settings
+        stats = NewtonStats()
+        res = self.residual_norm()
+        stats.residuals.append(res)
+        self._check_finite(res, stats, time, step)
+        target = max(s.atol, s.rtol * res)
+        if res <= target:
+            return stats
+        fresh = False
+        if self.inv is None or not s.reuse:
+            self._factor(stats)
+            fresh = True
+        self._du.data = self.inv * self._r
+        omega = 1.0
+        while res > target:
+            if stats.iterations >= s.max_iterations:
+                raise NewtonDivergence(f"no convergence in {s.max_iterations} iterations",
+                                       time=time, step=step, residuals=stats.residuals)
+            stats.iterations += 1
+            norm_du = Norm(self._du)
+            self._x0.data = self.x.vec
+            while True:
+                self.x.vec.data = self._x0 - omega * self._du
+                new = self.residual_norm()
+                if math.isfinite(new):
+                    self._du_bar.data = self.inv * self._r
+                    contraction = Norm(self._du_bar) / max(norm_du, 1e-300)
+                    if contraction < 1 - omega / 4:
+                        break
+                if not fresh:  # an old Jacobian: refresh it at the last accepted iterate
+                    self.x.vec.data = self._x0
+                    self.residual_norm()
+                    self._factor(stats)
+                    fresh = True
+                    self._du.data = self.inv * self._r
+                    norm_du = Norm(self._du)
+                    continue
+                omega *= 0.5
+                if omega < s.min_damping:
+                    stats.residuals.append(new)
+                    self._check_finite(new, stats, time, step)
+                    raise NewtonDivergence(
+                        "no acceptable step along the Newton direction (damping exhausted)",
+                        time=time, step=step, residuals=stats.residuals)
+            stats.residuals.append(new)
+            res = new
+            omega = min(1.0, 2 * omega)
+            if res <= target:
+                break
+            if not s.reuse or contraction > s.slow_rate:
+                self._factor(stats)
+                fresh = True
+                self._du.data = self.inv * self._r
+            else:
+                fresh = False
+                self._du.data = self._du_bar
+        return stats
+
+    def _factor(self, stats: NewtonStats) -> None:
+        self.factorize()
+        stats.factorizations += 1
+
+    def _check_finite(self, res: float, stats: NewtonStats, time: float, step: int) -> None:
+        if not math.isfinite(res):
+            raise NewtonDivergence("residual is not finite (NaN or overflow)", time=time,
+                                   step=step, residuals=stats.residuals)

@@ -1,0 +1,333 @@
+"""The monolithic ALE problem: spaces, forms and the state of one run.
+
+One system on one conforming fluid/solid mesh, with only the fields the run
+needs:
+
+* ``v`` velocity, continuous over fluid and solid (so the interface
+  velocities match strongly), order k;
+* ``p`` pressure on the fluid only, order k-1 (Taylor-Hood);
+* ``d`` displacement: the solid's in the solid, the mesh extension in the
+  fluid, order k.
+
+A solid-only run has no ``p`` and no extension (and no ``v`` when steady); a
+fluid-only run has no ``d`` (the mesh map is the identity).
+
+Time discretisation (theta scheme, ``theta = 1`` implicit Euler, ``1/2``
+Crank-Nicolson, ``1/2 + c dt`` shifted Crank-Nicolson): viscous, convective
+and elastic terms are weighted by theta; pressure, incompressibility and the
+mesh extension are implicit.  The residual is ``R(x) = a(x) + b`` with the
+old-level terms ``b`` assembled once per step.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+
+import numpy as np
+from ngsolve import (
+    BND,
+    H1,
+    VOL,
+    BilinearForm,
+    CoefficientFunction,
+    Compress,
+    FESpace,
+    GridFunction,
+    InnerProduct,
+    IntegrationRule,
+    LinearForm,
+    Parameter,
+    VectorH1,
+    dx,
+    x,
+    y,
+    z,
+)
+
+from . import fluid as fl
+from . import solid as so
+from .errors import DegenerateMesh
+from .extension import get_extension
+from .kinematics import MeshMap
+from .linalg import direct_solver
+from .newton import Newton, NewtonSettings
+
+#: Weight (1/s) of the solid's "v = 0" row in steady solves, a typical 1/dt.
+STEADY_KINEMATIC_WEIGHT = 1e3
+
+#: Prescribed velocity on a boundary: a function of the time Parameter returning a CF.
+VelocityBC = Callable[[Parameter], CoefficientFunction]
+
+
+@dataclass(frozen=True)
+class BoundaryConditions:
+    """Essential conditions and the boundaries forces are measured on.
+
+    Attributes
+    ----------
+    velocity_dirichlet:
+        Regex of boundaries where the velocity is prescribed (zero unless
+        given in ``velocity``).
+    displacement_dirichlet:
+        Regex of boundaries where the displacement is zero (solid clamps and
+        the fixed outer boundary of the fluid mesh).
+    velocity:
+        Boundary regex to a prescribed velocity (e.g. the inflow profile).
+    forces:
+        Name to boundary regex: the fluid force on those boundaries is
+        computed from the residual after every step (``<name>_x``, ...).
+    """
+
+    velocity_dirichlet: str = ""
+    displacement_dirichlet: str = ""
+    velocity: Mapping[str, VelocityBC] | None = None
+    forces: Mapping[str, str] | None = None
+
+
+class MonolithicProblem:
+    """Spaces, forms, state and Newton solver of a monolithic ALE run.
+
+    Parameters
+    ----------
+    mesh:
+        NGSolve mesh (curved to ``order``) whose materials name the fluid and
+        solid regions of ``fluid.region`` and ``solid.materials``.
+    order:
+        Polynomial order k >= 2 of velocity and displacement.
+    fluid, solid:
+        :class:`workbench.fluid.FluidModel` and
+        :class:`workbench.solid.SolidModel`; ``None`` leaves the physics out.
+    bcs:
+        :class:`BoundaryConditions`.
+    steady:
+        Steady solve (no time derivative, no old level).
+    extension:
+        Name of the mesh extension (:data:`workbench.extension.EXTENSIONS`).
+    newton:
+        :class:`workbench.newton.NewtonSettings`.
+    min_mesh_jacobian:
+        The run stops with :class:`DegenerateMesh` when det(I + grad d) in the
+        fluid falls below this value.
+    """
+
+    def __init__(self, mesh, *, order: int, fluid: fl.FluidModel | None = None,
+                 solid: so.SolidModel | None = None, bcs: BoundaryConditions | None = None,
+                 steady: bool = False, extension: str = "harmonic_meshdep",
+                 newton: NewtonSettings | None = None, min_mesh_jacobian: float = 0.05,
+                 solver: str | None = None):
+        if fluid is None and solid is None:
+            raise ValueError("a problem needs a fluid, a solid or both")
+        if order < 2:
+            raise ValueError("Taylor-Hood needs order >= 2")
+        self.mesh, self.order = mesh, order
+        self.fluid, self.solid = fluid, solid
+        self.bcs = bcs or BoundaryConditions()
+        self.steady = steady
+        self.dim = mesh.dim
+        self.min_mesh_jacobian = min_mesh_jacobian
+        self.solver = solver or direct_solver()
+
+        self.has_v = fluid is not None or not steady
+        self.has_p = fluid is not None
+        self.has_d = solid is not None
+        self.fsi = fluid is not None and solid is not None
+
+        self.time = Parameter(0.0)
+        self.time_old = Parameter(0.0)
+        self.dt = Parameter(1.0)
+        self.theta = Parameter(1.0)
+        self.load = Parameter(1.0)  # continuation factor of the loads in steady solves
+
+        self._build_spaces()
+        self.gfu = GridFunction(self.X)
+        self.gfu_old = GridFunction(self.X)
+        self._build_forms(get_extension(extension) if self.fsi else None)
+        self.newton = Newton(self.a, self.b, self.gfu, self.X.FreeDofs(), self.solver,
+                             newton)
+        self._build_force_probes()
+        self._build_jacobian_probe()
+
+    # ------------------------------------------------------------------ spaces
+    def _build_spaces(self) -> None:
+        mesh, k, bcs = self.mesh, self.order, self.bcs
+        spaces, self.fields = [], []
+        if self.has_v:
+            spaces.append(VectorH1(mesh, order=k, dirichlet=bcs.velocity_dirichlet))
+            self.fields.append("v")
+        if self.has_p:
+            if self.fsi:
+                Q = Compress(H1(mesh, order=k - 1, definedon=mesh.Materials(self.fluid.region)))
+            else:
+                Q = H1(mesh, order=k - 1)
+            spaces.append(Q)
+            self.fields.append("p")
+        if self.has_d:
+            spaces.append(VectorH1(mesh, order=k, dirichlet=bcs.displacement_dirichlet))
+            self.fields.append("d")
+        self.X = FESpace(spaces)
+
+    @property
+    def ndof(self) -> int:
+        """Number of unknowns (all dofs of the product space)."""
+        return self.X.ndof
+
+    def component(self, name: str, old: bool = False):
+        """GridFunction component ``"v"``, ``"p"`` or ``"d"``; None if the run lacks it."""
+        if name not in self.fields:
+            return None
+        gf = self.gfu_old if old else self.gfu
+        return gf.components[self.fields.index(name)]
+
+    def _split(self, items):
+        return {name: items[i] for i, name in enumerate(self.fields)}
+
+    # ------------------------------------------------------------------- forms
+    def _build_forms(self, extension) -> None:
+        trial = self._split(self.X.TrialFunction())
+        test = self._split(self.X.TestFunction())
+        old = {name: self.component(name, old=True) for name in self.fields}
+        v, p, d = trial.get("v"), trial.get("p"), trial.get("d")
+        w, q, zt = test.get("v"), test.get("p"), test.get("d")
+        v0, d0 = old.get("v"), old.get("d")
+        th, dt = self.theta, self.dt
+        self.a = a = BilinearForm(self.X)
+        self.b = b = LinearForm(self.X)
+        self.force_form = af = BilinearForm(self.X) if self.fluid is not None else None
+
+        if self.fluid is not None:
+            m = self.fluid
+            dxf = dx(definedon=self.mesh.Materials(m.region))
+            kin = MeshMap(d, self.dim)
+            mom = fl.momentum(m, v, w, kin) + fl.pressure_term(p, w, kin)
+            a += fl.continuity(v, q, kin) * dxf
+            if self.steady:
+                a += mom * dxf
+                af += mom * dxf
+            else:
+                kin0 = MeshMap(d0, self.dim)
+                J_mass = th * kin.J + (1 - th) * kin0.J
+                mesh_moves = dict(kin=kin, d=d, d_old=d0) if self.has_d else {}
+                a += (fl.time_derivative(m, v, v0, w, dt, J_mass, **mesh_moves)
+                      + th * fl.momentum(m, v, w, kin) + fl.pressure_term(p, w, kin)) * dxf
+                b += (1 - th) * fl.momentum(m, v0, w, kin0) * dxf
+                af += (fl.time_derivative(m, v, v0, w, dt, kin.J, **mesh_moves) + mom) * dxf
+            if extension is not None:
+                a += extension(d, zt, self.mesh) * dxf
+
+        if self.solid is not None:
+            s = self.solid
+            for region, mat in s.materials.items():
+                dxs = dx(definedon=self.mesh.Materials(region))
+                act = s.active_strain.get(region)
+                Ea = act(self.time) if act is not None else None
+                if self.steady:
+                    ws = w if self.has_v else zt  # the momentum's test function
+                    a += so.stress_power(mat, d, ws, Ea) * dxs
+                    if self.has_v:
+                        # the solid is at rest; weighted like the unsteady kinematic row
+                        # (1/dt) so the mesh extension cannot perturb the interface
+                        a += STEADY_KINEMATIC_WEIGHT * InnerProduct(v, zt) * dxs
+                    if s.body_force is not None:
+                        b += -self.load * so.body_force(mat, s.body_force, ws) * dxs
+                else:
+                    Ea0 = act(self.time_old) if act is not None else None
+                    a += (mat.rho * InnerProduct(v - v0, w) / dt
+                          + th * so.stress_power(mat, d, w, Ea)
+                          + InnerProduct((d - d0) / dt - th * v, zt)) * dxs
+                    b += ((1 - th) * so.stress_power(mat, d0, w, Ea0)
+                          - (1 - th) * InnerProduct(v0, zt)) * dxs
+                    if s.body_force is not None:
+                        b += -so.body_force(mat, s.body_force, w) * dxs
+
+    # ---------------------------------------------------------- force probes
+    def _build_force_probes(self) -> None:
+        """Indicator vectors chi e_i: 1 on the boundary's velocity dofs, 0 elsewhere.
+
+        The force the fluid exerts on a boundary is minus the fluid momentum
+        residual tested with chi e_i -- exact for the discrete solution, and of
+        the same order as the velocity, unlike a boundary integral of
+        derivatives.
+        """
+        self._probes: dict[str, list] = {}
+        self._force_vec = self.gfu.vec.CreateVector()
+        if self.fluid is None or not self.bcs.forces:
+            return
+        iv = self.fields.index("v")
+        for name, regex in self.bcs.forces.items():
+            chis = []
+            for i in range(self.dim):
+                chi = GridFunction(self.X)
+                e = [0.0] * self.dim
+                e[i] = 1.0
+                chi.components[iv].Set(CoefficientFunction(tuple(e)),
+                                       definedon=self.mesh.Boundaries(regex))
+                chis.append(chi)
+            self._probes[name] = chis
+
+    def forces(self) -> dict[str, np.ndarray]:
+        """Fluid force (N, per unit depth in 2D) on each probed boundary set."""
+        if not self._probes:
+            return {}
+        self.force_form.Apply(self.gfu.vec, self._force_vec)
+        return {name: np.array([-InnerProduct(self._force_vec, chi.vec) for chi in chis])
+                for name, chis in self._probes.items()}
+
+    # ------------------------------------------------------- mesh jacobian
+    def _build_jacobian_probe(self) -> None:
+        self._jac_points = None
+        if not self.fsi:
+            return
+        from ngsolve import ET
+
+        et = ET.TRIG if self.dim == 2 else ET.TET
+        ir = IntegrationRule(et, 2 * self.order)
+        self._jac_points = self.mesh.MapToAllElements({et: ir}, VOL)
+        self._fluid_mask = self.mesh.MaterialCF({self.fluid.region: 1.0}, default=0.0)
+        self._mask = np.asarray(self._fluid_mask(self._jac_points)).ravel() > 0.5
+        coords = CoefficientFunction((x, y) if self.dim == 2 else (x, y, z))
+        self._coords = np.asarray(coords(self._jac_points)).reshape(-1, self.dim)[self._mask]
+        self._J_cf = MeshMap(self.component("d"), self.dim).J
+
+    def mesh_jacobian_min(self) -> tuple[float, tuple[float, ...]]:
+        """Smallest det(F) of the mesh map over the fluid and where it is (reference coords)."""
+        if self._jac_points is None:
+            return 1.0, ()
+        vals = np.asarray(self._J_cf(self._jac_points)).ravel()[self._mask]
+        i = int(np.argmin(vals))
+        return float(vals[i]), tuple(float(c) for c in self._coords[i])
+
+    def check_mesh(self, time: float, step: int) -> float:
+        """Raise :class:`DegenerateMesh` if the mesh map is (nearly) folded."""
+        jmin, where = self.mesh_jacobian_min()
+        if not jmin > self.min_mesh_jacobian:
+            raise DegenerateMesh(
+                f"mesh map det(F) = {jmin:.3g} below {self.min_mesh_jacobian} at reference "
+                f"point {tuple(round(c, 5) for c in where)}", time=time, step=step,
+                residuals=[], det_F_min=jmin, where=list(where))
+        return jmin
+
+    # ---------------------------------------------------------- time levels
+    def set_dirichlet(self) -> None:
+        """Impose the prescribed velocities at the current time on ``gfu``."""
+        if not self.bcs.velocity or not self.has_v:
+            return
+        vel = self.component("v")
+        for regex, bc in self.bcs.velocity.items():
+            vel.Set(self.load * bc(self.time), BND, definedon=self.mesh.Boundaries(regex))
+
+    def begin_step(self, t_new: float, dt: float, theta: float) -> None:
+        """Shift the time levels: old <- current, set time, data and old-level terms."""
+        if dt != self.dt.Get() or theta != self.theta.Get():
+            self.newton.invalidate()
+        self.time_old.Set(self.time.Get())
+        self.time.Set(t_new)
+        self.dt.Set(dt)
+        self.theta.Set(theta)
+        self.gfu_old.vec.data = self.gfu.vec
+        self.set_dirichlet()
+        self.b.Assemble()
+
+    def solve_current(self, step: int = 0):
+        """Newton solve at the current time level; returns :class:`NewtonStats`."""
+        return self.newton.solve(time=self.time.Get(), step=step)

@@ -1,0 +1,125 @@
+"""Steady solves and time integration of a :class:`~workbench.problem.MonolithicProblem`."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from .errors import NewtonDivergence
+
+SCHEMES = ("implicit_euler", "crank_nicolson", "shifted_crank_nicolson")
+
+
+def theta_for(scheme: str, dt: float, shift: float = 1.0) -> float:
+    """Theta of a scheme: 1 (implicit Euler), 1/2 (Crank-Nicolson), 1/2 + shift dt (shifted CN).
+
+    The shifted scheme damps the highest modes, which plain Crank-Nicolson
+    leaves undamped, while staying second order in time.
+    """
+    if scheme == "implicit_euler":
+        return 1.0
+    if scheme == "crank_nicolson":
+        return 0.5
+    if scheme == "shifted_crank_nicolson":
+        return min(1.0, 0.5 + shift * dt)
+    raise ValueError(f"unknown time scheme {scheme!r}; known: {', '.join(SCHEMES)}")
+
+
+@dataclass
+class SolveLog:
+    """Solver statistics of a run."""
+
+    steps: int = 0
+    newton_iterations: int = 0
+    factorizations: int = 0
+    det_F_min: float = 1.0
+
+    def add(self, stats) -> None:
+        self.newton_iterations += stats.iterations
+        self.factorizations += stats.factorizations
+
+    def to_dict(self) -> dict:
+        n = max(self.steps, 1)
+        return {"steps": self.steps, "newton_iterations": self.newton_iterations,
+                "factorizations": self.factorizations,
+                "newton_iterations_per_step": self.newton_iterations / n,
+                "factorizations_per_step": self.factorizations / n,
+                "det_F_min": self.det_F_min}
+
+
+def solve_steady(problem, log: SolveLog, max_splits: int = 4) -> None:
+    """Steady Newton solve, with load continuation if the full load diverges.
+
+    The loads (prescribed velocities, body forces, active strains through
+    ``problem.load``) are applied in one step; when Newton diverges the load
+    increment is halved, up to ``max_splits`` times.
+    """
+    done, inc, splits = 0.0, 1.0, 0
+    while done < 1.0:
+        target = min(1.0, done + inc)
+        saved = problem.gfu.vec.CreateVector()
+        saved.data = problem.gfu.vec
+        problem.load.Set(target)
+        problem.set_dirichlet()
+        problem.b.Assemble()
+        try:
+            stats = problem.solve_current()
+        except NewtonDivergence:
+            if splits >= max_splits:
+                raise
+            splits += 1
+            inc *= 0.5
+            problem.gfu.vec.data = saved
+            problem.newton.invalidate()
+            continue
+        log.add(stats)
+        done = target
+    log.steps = 1
+    log.det_F_min = problem.check_mesh(0.0, 0)
+
+
+@dataclass
+class TimeLoop:
+    """Fixed-step theta-scheme integration from the current state to ``t_end``.
+
+    Attributes
+    ----------
+    dt, t_end:
+        Time step and end time (s).
+    scheme, shift:
+        Time scheme name (:data:`SCHEMES`) and the shift c of the shifted
+        Crank-Nicolson scheme.
+    """
+
+    dt: float
+    t_end: float
+    scheme: str = "shifted_crank_nicolson"
+    shift: float = 1.0
+    log: SolveLog = field(default_factory=SolveLog)
+
+    @property
+    def n_steps(self) -> int:
+        return max(1, int(round(self.t_end / self.dt)))
+
+    def run(self, problem, after_step: Callable[[int, float], None],
+            progress: Callable[[float, float], None] | None = None) -> None:
+        """Integrate; ``after_step(step, t)`` records quantities after each step.
+
+        Every step checks the mesh map; a failure raises a
+        :class:`~workbench.errors.NumericalError` carrying time and step, after
+        the quantities of the steps before it were recorded.
+        """
+        theta = theta_for(self.scheme, self.dt, self.shift)
+        t = problem.time.Get()
+        for step in range(1, self.n_steps + 1):
+            t_new = t + self.dt
+            problem.begin_step(t_new, self.dt, theta)
+            stats = problem.solve_current(step)
+            self.log.add(stats)
+            self.log.steps = step
+            jmin = problem.check_mesh(t_new, step)
+            self.log.det_F_min = min(self.log.det_F_min, jmin)
+            t = t_new
+            after_step(step, t)
+            if progress is not None:
+                progress(t, self.t_end)
