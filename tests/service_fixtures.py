@@ -123,7 +123,7 @@ def dask_cluster(tmp_path_factory) -> Iterator[str]:
                 ("scheduler", [dask, "scheduler", "--host", "127.0.0.1", "--port", str(port),
                                "--no-dashboard"]),
                 ("worker", [dask, "worker", address, "--host", "127.0.0.1", "--nthreads", "1",
-                            "--nworkers", "1", "--no-dashboard", "--memory-limit", "0"])):
+                            "--no-nanny", "--no-dashboard", "--memory-limit", "0"])):
             with open(logs / f"{name}.log", "wb") as log:
                 procs.append(subprocess.Popen(cmd, env=env, cwd=logs, stdout=log,
                                               stderr=subprocess.STDOUT))
@@ -133,10 +133,10 @@ def dask_cluster(tmp_path_factory) -> Iterator[str]:
             client.wait_for_workers(1, timeout=60)
         yield address
     finally:
-        for proc in reversed(procs):
+        for proc in reversed(procs):  # the worker first, while its scheduler is still there
             proc.terminate()
-        for proc in procs:
             try:
                 proc.wait(10)
             except subprocess.TimeoutExpired:
                 proc.kill()
+                proc.wait()

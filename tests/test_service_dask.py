@@ -3,8 +3,16 @@
 from __future__ import annotations
 
 import pytest
-from service_fixtures import (STEADY, UNSTEADY, dask_cluster, http, start_service,  # noqa: F401
-                              wait_for, wait_job, wait_sweep)
+from service_fixtures import (  # noqa: F401
+    STEADY,
+    UNSTEADY,
+    dask_cluster,
+    http,
+    start_service,
+    wait_for,
+    wait_job,
+    wait_sweep,
+)
 
 
 @pytest.fixture
