@@ -32,12 +32,17 @@ class FluidModel:
         Include the convective term (switch off for Stokes-like flow).
     region:
         Material name (regex) of the fluid region of the mesh.
+    body_force:
+        Body force per unit mass (m/s^2): a constant vector, or a function of
+        the time Parameter returning a vector CoefficientFunction (of the
+        reference coordinates); ``None`` for none.
     """
 
     rho: float
     nu: float
     convection: bool = True
     region: str = "fluid"
+    body_force: object = None
 
     @property
     def mu(self) -> float:

@@ -102,6 +102,11 @@ class MonolithicProblem:
         :class:`BoundaryConditions`.
     steady:
         Steady solve (no time derivative, no old level).
+    mesh_motion:
+        Fluid-only runs: a prescribed mesh displacement, a function of the
+        time Parameter returning a vector CoefficientFunction.  The fluid is
+        then solved on that moving mesh (ALE terms included); ``None`` keeps
+        the mesh fixed.
     extension:
         Name of the mesh extension (:data:`workbench.extension.EXTENSIONS`).
     newton:
@@ -114,12 +119,15 @@ class MonolithicProblem:
     def __init__(self, mesh, *, order: int, fluid: fl.FluidModel | None = None,
                  solid: so.SolidModel | None = None, bcs: BoundaryConditions | None = None,
                  steady: bool = False, extension: str = "harmonic_meshdep",
+                 mesh_motion: Callable[[Parameter], CoefficientFunction] | None = None,
                  newton: NewtonSettings | None = None, min_mesh_jacobian: float = 0.05,
                  solver: str | None = None):
         if fluid is None and solid is None:
             raise ValueError("a problem needs a fluid, a solid or both")
         if order < 2:
             raise ValueError("Taylor-Hood needs order >= 2")
+        if mesh_motion is not None and (solid is not None or steady):
+            raise ValueError("a prescribed mesh motion is for unsteady fluid-only runs")
         self.mesh, self.order = mesh, order
         self.fluid, self.solid = fluid, solid
         self.bcs = bcs or BoundaryConditions()
@@ -140,6 +148,10 @@ class MonolithicProblem:
         self.load = Parameter(1.0)  # continuation factor of the loads in steady solves
 
         self._build_spaces()
+        self.mesh_motion = mesh_motion
+        if mesh_motion is not None:
+            Dm = VectorH1(mesh, order=order)
+            self.d_mesh, self.d_mesh_old = GridFunction(Dm), GridFunction(Dm)
         self.gfu = GridFunction(self.X)
         self.gfu_old = GridFunction(self.X)
         self._build_forms(get_extension(extension) if self.fsi else None)
@@ -198,6 +210,8 @@ class MonolithicProblem:
         if self.fluid is not None:
             m = self.fluid
             dxf = dx(definedon=self.mesh.Materials(m.region))
+            if self.mesh_motion is not None:  # a known moving mesh: d is data, not unknown
+                d, d0 = self.d_mesh, self.d_mesh_old
             kin = MeshMap(d, self.dim)
             mom = fl.momentum(m, v, w, kin) + fl.pressure_term(p, w, kin)
             a += fl.continuity(v, q, kin) * dxf
@@ -207,16 +221,29 @@ class MonolithicProblem:
             else:
                 kin0 = MeshMap(d0, self.dim)
                 J_mass = th * kin.J + (1 - th) * kin0.J
-                mesh_moves = dict(kin=kin, d=d, d_old=d0) if self.has_d else {}
+                moving = self.has_d or self.mesh_motion is not None
+                mesh_moves = dict(kin=kin, d=d, d_old=d0) if moving else {}
                 a += (fl.time_derivative(m, v, v0, w, dt, J_mass, **mesh_moves)
                       + th * fl.momentum(m, v, w, kin) + fl.pressure_term(p, w, kin)) * dxf
                 b += (1 - th) * fl.momentum(m, v0, w, kin0) * dxf
                 af += (fl.time_derivative(m, v, v0, w, dt, kin.J, **mesh_moves) + mom) * dxf
             if extension is not None:
                 a += extension(d, zt, self.mesh) * dxf
+            f = so.time_function(m.body_force)
+            if f is not None:
+                force = -m.rho * kin.J * InnerProduct(f(self.time), w)
+                if self.steady:
+                    b += self.load * force * dxf
+                elif self.has_d:  # J depends on the unknown displacement
+                    a += th * force * dxf
+                    b += -(1 - th) * m.rho * kin0.J * InnerProduct(f(self.time_old), w) * dxf
+                else:
+                    b += (th * force - (1 - th) * m.rho * kin0.J
+                          * InnerProduct(f(self.time_old), w)) * dxf
 
         if self.solid is not None:
             s = self.solid
+            g = so.time_function(s.body_force)
             for region, mat in s.materials.items():
                 dxs = dx(definedon=self.mesh.Materials(region))
                 act = s.active_strain.get(region)
@@ -228,8 +255,8 @@ class MonolithicProblem:
                         # the solid is at rest; weighted like the unsteady kinematic row
                         # (1/dt) so the mesh extension cannot perturb the interface
                         a += STEADY_KINEMATIC_WEIGHT * InnerProduct(v, zt) * dxs
-                    if s.body_force is not None:
-                        b += -self.load * so.body_force(mat, s.body_force, ws) * dxs
+                    if g is not None:
+                        b += -self.load * so.body_force(mat, g(self.time), ws) * dxs
                 else:
                     Ea0 = act(self.time_old) if act is not None else None
                     a += (mat.rho * InnerProduct(v - v0, w) / dt
@@ -237,8 +264,9 @@ class MonolithicProblem:
                           + InnerProduct((d - d0) / dt - th * v, zt)) * dxs
                     b += ((1 - th) * so.stress_power(mat, d0, w, Ea0)
                           - (1 - th) * InnerProduct(v0, zt)) * dxs
-                    if s.body_force is not None:
-                        b += -so.body_force(mat, s.body_force, w) * dxs
+                    if g is not None:
+                        b += -(th * so.body_force(mat, g(self.time), w)
+                               + (1 - th) * so.body_force(mat, g(self.time_old), w)) * dxs
 
     # ---------------------------------------------------------- force probes
     def _build_force_probes(self) -> None:
@@ -325,6 +353,9 @@ class MonolithicProblem:
         self.dt.Set(dt)
         self.theta.Set(theta)
         self.gfu_old.vec.data = self.gfu.vec
+        if self.mesh_motion is not None:
+            self.d_mesh_old.vec.data = self.d_mesh.vec
+            self.d_mesh.Set(self.mesh_motion(self.time))
         self.set_dirichlet()
         self.b.Assemble()
 

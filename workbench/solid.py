@@ -30,15 +30,16 @@ class SolidModel:
         Region (material name of the mesh) to material; each material has a
         density ``rho`` and an ``energy``.
     body_force:
-        Acceleration of the body force (m/s^2), e.g. gravity ``(0, -9.81)``;
-        ``None`` for none.
+        Body force per unit mass (m/s^2): a constant vector such as gravity
+        ``(0, -9.81)``, or a function of the time Parameter returning a
+        vector CoefficientFunction; ``None`` for none.
     active_strain:
         Region to a function of time returning the active Green-Lagrange
         strain (a dim x dim CoefficientFunction); regions not listed are passive.
     """
 
     materials: Mapping[str, object]
-    body_force: tuple[float, ...] | None = None
+    body_force: tuple[float, ...] | Callable | None = None
     active_strain: Mapping[str, ActiveStrain] = field(default_factory=dict)
 
     @property
@@ -53,5 +54,14 @@ def stress_power(material, d, w, E_active=None):
 
 
 def body_force(material, accel, w):
-    """rho_s g . w per reference volume."""
-    return material.rho * InnerProduct(CoefficientFunction(tuple(accel)), w)
+    """rho_s g . w per reference volume (``accel`` a vector CoefficientFunction)."""
+    return material.rho * InnerProduct(accel, w)
+
+
+def time_function(f) -> Callable | None:
+    """A load given as None, a constant vector, a CoefficientFunction or a function of time,
+    as a function of the time Parameter (or None)."""
+    if f is None or callable(f) and not isinstance(f, CoefficientFunction):
+        return f
+    cf = f if isinstance(f, CoefficientFunction) else CoefficientFunction(tuple(f))
+    return lambda t: cf

@@ -1,0 +1,179 @@
+"""Command line: ``python -m workbench scenes | show SCENE | run SCENE``.
+
+Exit codes: 0 success, 2 bad input (a one-line message naming the parameter,
+the value and what is allowed), 3 numerical failure (``"status": "failed"``
+and the reason in the JSON).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+from .errors import InputError, NumericalError
+
+EXIT_OK, EXIT_INPUT, EXIT_NUMERICAL = 0, 2, 3
+
+
+def _scenes():
+    from models import SCENES  # the scenes are the application's, not the core's
+
+    return SCENES
+
+
+def _scene(name: str):
+    from models import get_scene
+
+    return get_scene(name)
+
+
+def _parse_sets(items: list[str]) -> dict[str, str]:
+    values = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or not name.strip():
+            raise InputError("--set", item, "NAME=VALUE")
+        values[name.strip()] = value.strip()
+    return values
+
+
+class _ProgressBar:
+    """tqdm bar over simulated time on stderr."""
+
+    def __init__(self, enabled: bool):
+        self.enabled = enabled
+        self.bar = None
+
+    def __call__(self, t: float, t_end: float) -> None:
+        if not self.enabled:
+            return
+        if self.bar is None:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=t_end, unit="s", file=sys.stderr, desc="simulated time",
+                            bar_format="{l_bar}{bar}| {n:.4g}/{total:.4g} s "
+                                       "[{elapsed}<{remaining}]")
+        self.bar.n = min(t, t_end)
+        self.bar.refresh()
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _fmt(v) -> str:
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "-"
+    return f"{v:.6g}"
+
+
+def print_quantities(result, out=sys.stdout) -> None:
+    """Human-readable quantities, next to the published reference where there is one."""
+    ref = result.metadata.get("reference") or {}
+    print(f"{result.scene}  {json.dumps(result.params)}", file=out)
+    print(f"status {result.status}, ndof {result.ndof}, wall time {result.wall_time_s:.2f} s",
+          file=out)
+    header = f"{'quantity':<20} {'value':>14}" + (f" {'reference':>14} {'rel. error':>11}"
+                                                  if ref else "")
+    print(header, file=out)
+    for k, v in result.quantities.items():
+        line = f"{k:<20} {_fmt(v):>14}"
+        if ref:
+            r = ref.get(k)
+            err = (abs(v - r) / abs(r) * 100 if r not in (None, 0) and v is not None
+                   and math.isfinite(v) else None)
+            line += f" {_fmt(r):>14} {(f'{err:.3f} %' if err is not None else '-'):>11}"
+        print(line, file=out)
+
+
+def cmd_scenes(args) -> int:
+    scenes = _scenes()
+    if args.json:
+        print(json.dumps([{"name": s.name, "summary": s.summary} for s in scenes.values()]))
+    else:
+        for s in scenes.values():
+            print(f"{s.name:<14} {s.summary}")
+    return EXIT_OK
+
+
+def cmd_show(args) -> int:
+    scene = _scene(args.scene)
+    schema = scene.schema()
+    if args.json:
+        print(json.dumps(schema, indent=2))
+        return EXIT_OK
+    print(f"{scene.name}: {scene.summary}\n")
+    print(f"{'parameter':<16} {'default':<24} {'unit':<6} allowed")
+    for p in schema["parameters"]:
+        print(f"{p['name']:<16} {str(p['default']):<24} {p['unit']:<6} {p['allowed']}")
+        if p["doc"]:
+            print(f"{'':<16} {p['doc']}")
+    return EXIT_OK
+
+
+def cmd_run(args) -> int:
+    scene = _scene(args.scene)
+    config = scene.make_config(_parse_sets(args.set))
+    out_dir = Path(args.out) if args.out else None
+    bar = _ProgressBar(enabled=not args.quiet)
+    try:
+        result = scene.run(config, progress=bar, out_dir=out_dir)
+        code = EXIT_OK
+    except NumericalError as err:
+        bar.close()
+        result = err.result
+        print(f"error: {err}", file=sys.stderr)
+        if result is None:
+            from .result import Result
+
+            result = Result(scene=scene.name, params=scene.params_of(config), status="failed",
+                            error=err.to_dict())
+        code = EXIT_NUMERICAL
+    finally:
+        bar.close()
+    if args.json:
+        print(json.dumps(result.summary()))
+    else:
+        print_quantities(result)
+        if out_dir is not None:
+            print(f"results in {out_dir}/")
+    return code
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m workbench",
+                                description="fsi-workbench: monolithic ALE FSI scenes on NGSolve")
+    sub = p.add_subparsers(dest="command", required=True)
+    s = sub.add_parser("scenes", help="list the scenes")
+    s.add_argument("--json", action="store_true")
+    s.set_defaults(func=cmd_scenes)
+    s = sub.add_parser("show", help="list a scene's parameters: default, unit, allowed range")
+    s.add_argument("scene")
+    s.add_argument("--json", action="store_true")
+    s.set_defaults(func=cmd_show)
+    s = sub.add_parser("run", help="run a scene")
+    s.add_argument("scene")
+    s.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="set a parameter (repeatable)")
+    s.add_argument("--out", metavar="DIR", help="write result.h5 (and VTK on request) here")
+    s.add_argument("--json", action="store_true",
+                   help="print exactly one JSON object on stdout")
+    s.add_argument("--quiet", action="store_true", help="no progress bar")
+    s.set_defaults(func=cmd_run)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except InputError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return EXIT_INPUT
+
+
+if __name__ == "__main__":
+    sys.exit(main())
