@@ -205,3 +205,10 @@ def test_token_required_and_checked(start_service):  # noqa: F811
     assert good.scenes()[0]["name"]
     created = good.submit_sweep("turek_hron", {"order": [2, 3]}, base=STEADY)
     assert good.cancel_sweep(created["id"])["state"] == "cancelled"
+
+
+def test_list_jobs_by_state(api):
+    job_id = api.post("/jobs", json={"scene": "turek_hron", "params": STEADY}).json()["id"]
+    assert job_id in [j["id"] for j in api.get("/jobs", params={"state": "queued"}).json()]
+    assert api.get("/jobs", params={"state": "bogus"}).status_code == 422
+    api.post(f"/jobs/{job_id}/cancel")

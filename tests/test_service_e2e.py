@@ -130,3 +130,48 @@ def test_service_killed_mid_sweep_recovers(start_service):  # noqa: F811
     results = sorted(p.name for p in (svc2.data_dir / "results").iterdir())
     assert results == sorted(f"{j}.h5" for j in created["job_ids"])  # each exactly once
     assert not list((svc2.data_dir / "tmp").glob("*.h5"))
+
+
+#: Crank-Nicolson without damping and a huge step: Newton does not converge at t = 1 s.
+DIVERGING = {"case": "CSM3", "order": 2, "dt": 1.0, "end_time": 2.0,
+             "time_scheme": "crank_nicolson", "theta_shift": 0.0}
+
+
+def test_numerical_failure_keeps_reason_and_partial_result(api, tmp_path):
+    from workbench.result import Result
+
+    created = api.post("/sweeps", json={"scene": "turek_hron", "base": DIVERGING,
+                                        "vary": {"theta_shift": [0.0]}}).json()
+    sweep = wait_sweep(api, created["id"])
+    job = api.get(f"/jobs/{created['job_ids'][0]}").json()
+    if job["state"] == "succeeded":
+        pytest.skip("the solver now converges on this case; pick another diverging one")
+    assert job["state"] == "failed" and sweep["state"] == "failed"
+    error = job["error"]
+    assert error["reason"] == "newton_divergence" and error["residuals"] and error["time"] > 0
+    assert sweep["errors"] == [{"id": job["id"], "varied": {"theta_shift": 0.0}, "error": error}]
+    assert job["result"]  # the partial result up to the failure is kept
+    path = tmp_path / "partial.h5"
+    path.write_bytes(api.get(job["result"]).content)
+    partial = Result.from_hdf5(path)
+    assert partial.status == "failed" and partial.error["reason"] == "newton_divergence"
+    row = api.get(f"/sweeps/{created['id']}/table").json()["rows"][0]
+    assert row["status"] == "failed"
+
+
+def test_python_client_runs_a_sweep(two_workers, tmp_path):  # noqa: F811
+    client = two_workers.client()
+    rows = client.run_sweep("turek_hron", {"order": [2, 3]}, base={"case": "CSM1"},
+                            timeout=120, progress=True)
+    assert [r["order"] for r in rows] == [2, 3]
+    assert all(r["status"] == "succeeded" and r["uy_A"] < 0 for r in rows)
+    sweep_id = client.sweeps()[0]["id"]
+    assert client.table_csv(sweep_id).splitlines()[0].startswith("order,ux_A,uy_A,status")
+    path = client.download_result(rows[0]["job_id"], tmp_path / "r.h5")
+    assert path.stat().st_size > 0
+    try:
+        frame = client.dataframe(sweep_id)
+    except ImportError:
+        pass  # pandas is optional
+    else:
+        assert list(frame["order"]) == [2, 3]

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter, HTTPException
+from typing import Annotated
+
+from fastapi import APIRouter, HTTPException, Query
 from fastapi.responses import FileResponse
 
 from ..deps import SettingsDep, StoreDep
 from ..planning import plan_job
-from ..schemas import JobCreated, JobInfo, JobRequest
+from ..schemas import JobCreated, JobInfo, JobRequest, State
 from ..store import Store
 from ..views import job_view
 
@@ -30,7 +32,8 @@ def submit_job(body: JobRequest, store: StoreDep) -> dict:
 
 
 @router.get("/jobs", response_model=list[JobInfo])
-def list_jobs(store: StoreDep, state: str | None = None, limit: int = 1000) -> list[dict]:
+def list_jobs(store: StoreDep, state: State | None = None,
+              limit: Annotated[int, Query(ge=1, le=10000)] = 1000) -> list[dict]:
     """Jobs, oldest first, optionally only those in ``state``."""
     return [job_view(j) for j in store.jobs(state, limit)]
 
