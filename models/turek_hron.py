@@ -88,6 +88,10 @@ class Config:
                                "theta = 1/2 + c dt", min=0.0)
     extension: str = param("harmonic_meshdep", "", "mesh extension operator in the fluid",
                            choices=("harmonic_meshdep", "harmonic"))
+    newton_rtol: float = param(1e-8, "", "Newton tolerance: residual reduction per solve",
+                               min=0.0, min_exclusive=True, max=1e-2)
+    newton_max_iterations: int = param(25, "", "Newton iteration limit per solve", min=1,
+                                       max=1000)
     vtk: bool = param(False, "", "write fields to VTK (.vtu + .pvd) in the output directory")
     vtk_every: int = param(10, "", "write VTK every n-th time step", min=1)
 
@@ -187,6 +191,7 @@ def build(config: Config):
     """The mesh and the :class:`~workbench.problem.MonolithicProblem` of a case."""
     from workbench.fluid import FluidModel
     from workbench.materials import StVenantKirchhoff
+    from workbench.newton import NewtonSettings
     from workbench.problem import BoundaryConditions, MonolithicProblem
     from workbench.solid import SolidModel
 
@@ -207,8 +212,10 @@ def build(config: Config):
             displacement_dirichlet="inlet|wall|outlet|cylinder|clamp" if solid else "",
             velocity={"inlet": _inflow(c.U, c.steady)},
             forces={"body": "cylinder|interface"})
+    newton = NewtonSettings(rtol=config.newton_rtol,
+                            max_iterations=config.newton_max_iterations)
     problem = MonolithicProblem(mesh, order=config.order, fluid=fluid, solid=solid, bcs=bcs,
-                                steady=c.steady, extension=config.extension)
+                                steady=c.steady, extension=config.extension, newton=newton)
     return mesh, problem
 
 
@@ -274,4 +281,5 @@ def run(config: Config, progress=None, out_dir=None):
 
 SCENE = Scene(name="turek_hron",
               summary="Turek-Hron FSI benchmark: CSM1-3, CFD1-3, FSI1-3 (verification)",
-              config=Config, run=run, headline=quantity_names)
+              config=Config, run=run, headline=quantity_names,
+              coarse={"case": "FSI1", "order": 2})

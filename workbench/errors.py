@@ -40,6 +40,16 @@ class InputError(WorkbenchError, ValueError):
         super().__init__(f"invalid value {value!r} for parameter '{param}': allowed is {allowed}")
 
 
+class UnknownParameter(InputError):
+    """A parameter name the scene does not have."""
+
+    def __init__(self, param: str, value: Any, known: list[str]):
+        allowed = "a known parameter name: " + ", ".join(known)
+        super().__init__(param, value, allowed)
+        Exception.__init__(self, f"unknown parameter '{param}' (given {value!r}): allowed is "
+                                 + allowed)
+
+
 class Cancelled(WorkbenchError):
     """Raised from a progress callback to stop a running solve."""
 

@@ -13,7 +13,7 @@ import math
 from dataclasses import dataclass
 from typing import Any, get_type_hints
 
-from .errors import InputError
+from .errors import InputError, UnknownParameter
 
 _KEY = "workbench_param"
 
@@ -132,8 +132,7 @@ def make_config(config_cls: type, values: dict[str, Any] | None = None, base: An
     by_name = {s.name: s for s in specs(config_cls)}
     for name in values:
         if name not in by_name:
-            raise InputError(name, values[name], "a known parameter name: "
-                             + ", ".join(sorted(by_name)))
+            raise UnknownParameter(name, values[name], sorted(by_name))
     kwargs = {}
     for name, spec in by_name.items():
         if name in values:

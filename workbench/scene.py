@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -34,6 +34,8 @@ class Scene:
     headline:
         Quantity keys shown in sweep tables, given the config (they can depend
         on e.g. whether a case is steady or periodic).
+    coarse:
+        Parameter values of a quick, coarse run (smoke tests, examples).
     """
 
     name: str
@@ -41,6 +43,7 @@ class Scene:
     config: type
     run: Callable[..., Result]
     headline: Callable[[Any], tuple[str, ...]]
+    coarse: Mapping[str, Any] = field(default_factory=dict)
 
     def make_config(self, values: dict[str, Any] | None = None):
         """Validated config from raw values; raises InputError."""

@@ -1,0 +1,22 @@
+"""Test options: ``--runslow`` runs the tests marked ``slow`` (fine meshes, long runs)."""
+
+import os
+
+import pytest
+
+# one thread per test process: the suite runs on 2 cores next to other work
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+
+def pytest_addoption(parser):
+    parser.addoption("--runslow", action="store_true", default=False,
+                     help="also run the tests marked slow")
+
+
+def pytest_collection_modifyitems(config, items):
+    if config.getoption("--runslow"):
+        return
+    skip = pytest.mark.skip(reason="slow: run with --runslow")
+    for item in items:
+        if "slow" in item.keywords:
+            item.add_marker(skip)
