@@ -297,20 +297,24 @@ class Store:
 
         Selects running jobs of the given ``workers`` (all running jobs when
         ``None``) except those of ``keep``.  A job that used up
-        ``max_attempts`` is marked failed with reason ``worker_lost`` instead.
+        ``max_attempts`` is marked failed with reason ``worker_lost`` instead,
+        one with a pending cancel request is marked cancelled.
         """
         keep = set(keep)
         selected = None if workers is None else set(workers)
         now = time.time()
         touched = []
         with self._transaction() as db:
-            rows = db.execute("SELECT id, worker, attempts FROM jobs WHERE state = ?",
-                              (RUNNING,)).fetchall()
-            for job_id, worker, attempts in rows:
+            rows = db.execute("SELECT id, worker, attempts, cancel_requested FROM jobs "
+                              "WHERE state = ?", (RUNNING,)).fetchall()
+            for job_id, worker, attempts, cancel in rows:
                 if worker in keep or (selected is not None and worker not in selected):
                     continue
                 touched.append(job_id)
-                if attempts < max_attempts:
+                if cancel:  # it was to be stopped anyway
+                    db.execute("UPDATE jobs SET state = ?, finished_at = ? WHERE id = ?",
+                               (CANCELLED, now, job_id))
+                elif attempts < max_attempts:
                     db.execute("UPDATE jobs SET state = ?, worker = NULL, sim_time = NULL, "
                                "end_time = NULL WHERE id = ?", (QUEUED, job_id))
                 else:

@@ -111,6 +111,19 @@ def test_killed_worker_job_is_requeued_and_finishes(api):
     assert len(workers) == 2 and all(w["alive"] for w in workers)
 
 
+def test_orderly_stop_puts_the_running_job_back(start_service):  # noqa: F811
+    from service.store import Store
+
+    svc = start_service(workers=1)
+    with http(svc) as api:
+        job_id = api.post("/jobs", json={"scene": "turek_hron", "params": UNSTEADY}).json()["id"]
+        wait_for(lambda: api.get(f"/jobs/{job_id}").json()["progress"]["sim_time"], 60,
+                 what="the solve to report progress")
+    assert svc.stop() in (0, -15)  # uvicorn re-raises SIGTERM after its orderly shutdown
+    job = Store(svc.data_dir / "service.sqlite3").job(job_id)
+    assert job["state"] == "queued" and job["attempts"] == 0  # not held against the job
+
+
 def test_service_killed_mid_sweep_recovers(start_service):  # noqa: F811
     svc = start_service(workers=2)
     with http(svc) as api:

@@ -90,6 +90,14 @@ def test_requeue_gives_up_after_max_attempts(store):
     assert store.claim("w3") is None
 
 
+def test_requeue_honours_pending_cancel(store):
+    job_id = store.create_job(spec())
+    store.claim("a")
+    store.cancel_job(job_id)
+    store.requeue(3, "worker lost", workers=["a"])
+    assert store.job(job_id)["state"] == "cancelled"
+
+
 def test_release_does_not_count_the_attempt(store):
     job_id = store.create_job(spec())
     store.claim("a")

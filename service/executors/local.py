@@ -7,6 +7,7 @@ a cancel request within ``cancel_grace_s`` seconds.
 
 from __future__ import annotations
 
+import logging
 import os
 import signal
 import subprocess
@@ -23,6 +24,7 @@ from ..runner import thread_env
 from ..store import Lease, Store
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
+log = logging.getLogger("service.local")
 
 
 def worker_environment(threads: int) -> dict[str, str]:
@@ -83,17 +85,24 @@ class LocalExecutor:
             with self._lock:
                 if self._stop.is_set():
                     return
-                self._stop_overdue_cancels()
-                for slot in self.slots:
-                    if slot.proc is not None and slot.proc.poll() is not None:
-                        self._replace(slot, f"worker process exited with code "
-                                            f"{slot.proc.returncode}")
-                if time.monotonic() - last_orphan_check > 5.0:
-                    # jobs claimed by no live worker of ours (e.g. a worker of a killed
-                    # service that claimed a job just before it noticed and exited)
-                    self.store.requeue(self.settings.max_attempts, "worker lost",
-                                       keep=self._live_ids())
-                    last_orphan_check = time.monotonic()
+                try:
+                    self._check_workers()
+                    if time.monotonic() - last_orphan_check > 5.0:
+                        # jobs claimed by no live worker of ours (e.g. by a worker of a killed
+                        # service that claimed a job just before it noticed and exited)
+                        self.store.requeue(self.settings.max_attempts, "worker lost",
+                                           keep=self._live_ids())
+                        last_orphan_check = time.monotonic()
+                except Exception:  # e.g. the database busy for longer than its timeout
+                    log.exception("worker supervisor")
+
+    def _check_workers(self) -> None:
+        self._stop_overdue_cancels()
+        for slot in self.slots:
+            if slot.proc is not None and slot.proc.poll() is not None:
+                log.warning("worker %s exited with code %s; restarting it", slot.worker_id,
+                            slot.proc.returncode)
+                self._replace(slot, f"worker process exited with code {slot.proc.returncode}")
 
     def _replace(self, slot: _Slot, reason: str) -> None:
         self.store.requeue(self.settings.max_attempts, reason, workers=[slot.worker_id])
@@ -106,6 +115,8 @@ class LocalExecutor:
         for job in self.store.overdue_cancels(self.settings.cancel_grace_s):
             for slot in self.slots:
                 if slot.worker_id == job["worker"] and slot.proc is not None:
+                    log.warning("job %s ignored its cancel request; killing worker %s",
+                                job["id"], slot.worker_id)
                     slot.proc.kill()
                     slot.proc.wait()
                     self.store.force_cancelled(Lease(job["id"], job["worker"], job["attempts"]))
