@@ -24,10 +24,10 @@ def time_sweep(workers: int, base: dict, vary: dict, data_dir: Path) -> float:
         client = svc.client()
         warm = client.submit_sweep("turek_hron", {"level": [0] * workers},
                                    base={"case": "CSM1", "order": 2})
-        client.wait(warm["id"], progress=False)
+        client.wait(warm["id"], poll=0.1, progress=False)
         start = time.perf_counter()
         sweep = client.submit_sweep("turek_hron", vary, base=base)
-        final = client.wait(sweep["id"], progress=False)
+        final = client.wait(sweep["id"], poll=0.1, progress=False)
         elapsed = time.perf_counter() - start
         if final["state"] != "succeeded":
             raise RuntimeError(f"benchmark sweep ended {final['state']}: {final['errors']}")
