@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 from .errors import InputError, NumericalError
+from .parallel import threads
 
 EXIT_OK, EXIT_INPUT, EXIT_NUMERICAL = 0, 2, 3
 
@@ -120,7 +121,8 @@ def cmd_run(args) -> int:
     out_dir = Path(args.out) if args.out else None
     bar = _ProgressBar(enabled=not args.quiet)
     try:
-        result = scene.run(config, progress=bar, out_dir=out_dir)
+        with threads(args.threads):
+            result = scene.run(config, progress=bar, out_dir=out_dir)
         code = EXIT_OK
     except NumericalError as err:
         bar.close()
@@ -162,6 +164,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--json", action="store_true",
                    help="print exactly one JSON object on stdout")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
+    s.add_argument("--threads", type=int, default=None, metavar="N",
+                   help="threads for assembly and factorisation (default: all cores, "
+                        "or FSI_WORKBENCH_THREADS)")
     s.set_defaults(func=cmd_run)
     return p
 

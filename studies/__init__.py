@@ -1,0 +1,1 @@
+"""Studies: scripts a researcher runs (benchmarks, sweeps, accuracy reports)."""

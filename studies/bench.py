@@ -1,0 +1,136 @@
+"""Benchmark: run scene cases at their default settings and compare with the references.
+
+    python -m studies.bench turek_hron                       # CSM1, CFD1, FSI1
+    python -m studies.bench turek_hron --cases FSI2,FSI3     # the unsteady ones (long)
+    python -m studies.bench turek_hron --cases FSI1 --set order=2 --json out.json
+
+For every case and quantity it prints the value, the 2006 and the fine
+Featflow reference, the relative error against the fine one, and the run's
+wall time, ndof, steps, Newton iterations and factorisations per step.  This
+is a benchmark, not a test: it reports, it does not judge.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+
+DEFAULT_CASES = {"turek_hron": ("CSM1", "CFD1", "FSI1")}
+
+
+def _fmt(v, spec=".6g") -> str:
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "-"
+    return format(v, spec)
+
+
+def bench_turek_hron(cases, extra: dict[str, str], progress: bool = True) -> list[dict]:
+    """Run the Turek-Hron cases; one row per case and quantity."""
+    from models import turek_hron as th
+    from workbench.errors import NumericalError
+    from workbench.parallel import threads
+    from workbench.params import make_config
+
+    rows = []
+    for case in cases:
+        cfg = make_config(th.Config, {**extra, "case": case})
+        t0 = time.perf_counter()
+        bar = _progress(case) if progress and not cfg.steady else None
+        try:
+            with threads():
+                res = th.run(cfg, progress=bar)
+        except NumericalError as err:
+            res = err.result
+            print(f"{case}: {err}", file=sys.stderr)
+        finally:
+            if bar is not None:
+                bar.close()
+        wall = time.perf_counter() - t0
+        ref_old = th.reference_values(case, "turek_hron_2006")
+        ref_fine = th.reference_values(case, "featflow_fine")
+        has_fine = "featflow_fine" in th.REFERENCE["cases"][case]
+        for key in th.quantity_names(cfg):
+            v = res.quantities.get(key) if res is not None else None
+            fine = ref_fine.get(key) if has_fine else None
+            old = ref_old.get(key)
+            against = fine if fine is not None else old
+            err = (abs(v - against) / abs(against)
+                   if v is not None and against not in (None, 0) and math.isfinite(v) else None)
+            rows.append({"case": case, "quantity": key, "value": v, "ref_2006": old,
+                         "ref_fine": fine, "rel_error": err,
+                         "error_against": "featflow_fine" if fine is not None else "2006",
+                         "wall_time_s": wall, "ndof": res.ndof if res else None,
+                         "steps": res.metadata.get("steps") if res else None,
+                         "newton_per_step": res.metadata.get("newton_iterations_per_step")
+                         if res else None,
+                         "factorizations_per_step": res.metadata.get("factorizations_per_step")
+                         if res else None,
+                         "status": res.status if res else "failed",
+                         "params": res.params if res else {}})
+    return rows
+
+
+class _progress:
+    """A tqdm bar per unsteady case."""
+
+    def __init__(self, label: str):
+        from tqdm import tqdm
+
+        self.tqdm, self.label, self.bar = tqdm, label, None
+
+    def __call__(self, t, t_end):
+        if self.bar is None:
+            self.bar = self.tqdm(total=t_end, desc=self.label, unit="s", file=sys.stderr)
+        self.bar.n = min(t, t_end)
+        self.bar.refresh()
+
+    def close(self):
+        if self.bar is not None:
+            self.bar.close()
+
+
+def print_table(rows: list[dict], out=sys.stdout) -> None:
+    head = (f"{'case':<5} {'quantity':<16} {'value':>12} {'ref 2006':>12} {'ref fine':>12} "
+            f"{'error':>8} {'wall s':>8} {'ndof':>7} {'steps':>6} {'newton/st':>9} {'fact/st':>7}")
+    print(head, file=out)
+    print("-" * len(head), file=out)
+    for r in rows:
+        err = f"{100 * r['rel_error']:.3f}%" if r["rel_error"] is not None else "-"
+        print(f"{r['case']:<5} {r['quantity']:<16} {_fmt(r['value']):>12} "
+              f"{_fmt(r['ref_2006']):>12} {_fmt(r['ref_fine']):>12} {err:>8} "
+              f"{r['wall_time_s']:>8.2f} {_fmt(r['ndof'], 'd'):>7} {_fmt(r['steps'], 'd'):>6} "
+              f"{_fmt(r['newton_per_step'], '.2f'):>9} "
+              f"{_fmt(r['factorizations_per_step'], '.3f'):>7}", file=out)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m studies.bench", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("scene", choices=sorted(DEFAULT_CASES))
+    p.add_argument("--cases", help="comma-separated cases (default: CSM1,CFD1,FSI1)")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="override a parameter for every case")
+    p.add_argument("--json", metavar="FILE", help="also write the rows as JSON")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    args = p.parse_args(argv)
+    from workbench.errors import InputError
+
+    cases = args.cases.split(",") if args.cases else list(DEFAULT_CASES[args.scene])
+    extra = dict(s.partition("=")[::2] for s in args.set)
+    try:
+        rows = bench_turek_hron(cases, extra, progress=not args.quiet)
+    except InputError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    print_table(rows)
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(rows, f, indent=1)
+    return 0 if all(r["status"] == "succeeded" for r in rows) else 3
+
+
+if __name__ == "__main__":
+    sys.exit(main())
