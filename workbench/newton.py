@@ -123,6 +123,9 @@ class Newton:
             while True:
                 self.x.vec.data = self._x0 - omega * self._du
                 new = self.residual_norm()
+                if new <= target:  # converged: no monotonicity test (and no solve) needed
+                    contraction = 0.0
+                    break
                 if math.isfinite(new):
                     self._du_bar.data = self.inv * self._r
                     contraction = Norm(self._du_bar) / max(norm_du, 1e-300)

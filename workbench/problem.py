@@ -85,6 +85,24 @@ class BoundaryConditions:
     forces: Mapping[str, str] | None = None
 
 
+class _Terms:
+    """Integrands gathered per region, added to a form as one compiled sum per region."""
+
+    def __init__(self):
+        self.terms: dict[str, list] = {}
+
+    def add(self, region: str, expr) -> None:
+        self.terms.setdefault(region, []).append(expr)
+
+    def into(self, form, mesh):
+        for region, exprs in self.terms.items():
+            total = exprs[0]
+            for e in exprs[1:]:
+                total = total + e
+            form += total.Compile() * dx(definedon=mesh.Materials(region))
+        return form
+
+
 class MonolithicProblem:
     """Spaces, forms, state and Newton solver of a monolithic ALE run.
 
@@ -196,6 +214,10 @@ class MonolithicProblem:
 
     # ------------------------------------------------------------------- forms
     def _build_forms(self, extension) -> None:
+        """Residual ``a(x) + b``, and the fluid-momentum form ``force_form`` for forces.
+
+        Terms are gathered per region and added as one compiled integrand each.
+        """
         trial = self._split(self.X.TrialFunction())
         test = self._split(self.X.TestFunction())
         old = {name: self.component(name, old=True) for name in self.fields}
@@ -203,70 +225,71 @@ class MonolithicProblem:
         w, q, zt = test.get("v"), test.get("p"), test.get("d")
         v0, d0 = old.get("v"), old.get("d")
         th, dt = self.theta, self.dt
-        self.a = a = BilinearForm(self.X)
-        self.b = b = LinearForm(self.X)
-        self.force_form = af = BilinearForm(self.X) if self.fluid is not None else None
+        a, b, af = _Terms(), _Terms(), _Terms()
 
         if self.fluid is not None:
             m = self.fluid
-            dxf = dx(definedon=self.mesh.Materials(m.region))
+            rf = m.region
             if self.mesh_motion is not None:  # a known moving mesh: d is data, not unknown
                 d, d0 = self.d_mesh, self.d_mesh_old
             kin = MeshMap(d, self.dim)
             mom = fl.momentum(m, v, w, kin) + fl.pressure_term(p, w, kin)
-            a += fl.continuity(v, q, kin) * dxf
+            a.add(rf, fl.continuity(v, q, kin))
             if self.steady:
-                a += mom * dxf
-                af += mom * dxf
+                a.add(rf, mom)
+                af.add(rf, mom)
             else:
                 kin0 = MeshMap(d0, self.dim)
                 J_mass = th * kin.J + (1 - th) * kin0.J
                 moving = self.has_d or self.mesh_motion is not None
                 mesh_moves = dict(kin=kin, d=d, d_old=d0) if moving else {}
-                a += (fl.time_derivative(m, v, v0, w, dt, J_mass, **mesh_moves)
-                      + th * fl.momentum(m, v, w, kin) + fl.pressure_term(p, w, kin)) * dxf
-                b += (1 - th) * fl.momentum(m, v0, w, kin0) * dxf
-                af += (fl.time_derivative(m, v, v0, w, dt, kin.J, **mesh_moves) + mom) * dxf
+                a.add(rf, fl.time_derivative(m, v, v0, w, dt, J_mass, **mesh_moves)
+                      + th * fl.momentum(m, v, w, kin) + fl.pressure_term(p, w, kin))
+                b.add(rf, (1 - th) * fl.momentum(m, v0, w, kin0))
+                af.add(rf, fl.time_derivative(m, v, v0, w, dt, kin.J, **mesh_moves) + mom)
             if extension is not None:
-                a += extension(d, zt, self.mesh) * dxf
+                a.add(rf, extension(d, zt, self.mesh))
             f = so.time_function(m.body_force)
             if f is not None:
                 force = -m.rho * kin.J * InnerProduct(f(self.time), w)
                 if self.steady:
-                    b += self.load * force * dxf
+                    b.add(rf, self.load * force)
                 elif self.has_d:  # J depends on the unknown displacement
-                    a += th * force * dxf
-                    b += -(1 - th) * m.rho * kin0.J * InnerProduct(f(self.time_old), w) * dxf
+                    a.add(rf, th * force)
+                    b.add(rf, -(1 - th) * m.rho * kin0.J * InnerProduct(f(self.time_old), w))
                 else:
-                    b += (th * force - (1 - th) * m.rho * kin0.J
-                          * InnerProduct(f(self.time_old), w)) * dxf
+                    b.add(rf, th * force - (1 - th) * m.rho * kin0.J
+                          * InnerProduct(f(self.time_old), w))
 
         if self.solid is not None:
             s = self.solid
             g = so.time_function(s.body_force)
-            for region, mat in s.materials.items():
-                dxs = dx(definedon=self.mesh.Materials(region))
-                act = s.active_strain.get(region)
+            for rs, mat in s.materials.items():
+                act = s.active_strain.get(rs)
                 Ea = act(self.time) if act is not None else None
                 if self.steady:
                     ws = w if self.has_v else zt  # the momentum's test function
-                    a += so.stress_power(mat, d, ws, Ea) * dxs
+                    a.add(rs, so.stress_power(mat, d, ws, Ea))
                     if self.has_v:
                         # the solid is at rest; weighted like the unsteady kinematic row
                         # (1/dt) so the mesh extension cannot perturb the interface
-                        a += STEADY_KINEMATIC_WEIGHT * InnerProduct(v, zt) * dxs
+                        a.add(rs, STEADY_KINEMATIC_WEIGHT * InnerProduct(v, zt))
                     if g is not None:
-                        b += -self.load * so.body_force(mat, g(self.time), ws) * dxs
+                        b.add(rs, -self.load * so.body_force(mat, g(self.time), ws))
                 else:
                     Ea0 = act(self.time_old) if act is not None else None
-                    a += (mat.rho * InnerProduct(v - v0, w) / dt
+                    a.add(rs, mat.rho * InnerProduct(v - v0, w) / dt
                           + th * so.stress_power(mat, d, w, Ea)
-                          + InnerProduct((d - d0) / dt - th * v, zt)) * dxs
-                    b += ((1 - th) * so.stress_power(mat, d0, w, Ea0)
-                          - (1 - th) * InnerProduct(v0, zt)) * dxs
+                          + InnerProduct((d - d0) / dt - th * v, zt))
+                    b.add(rs, (1 - th) * so.stress_power(mat, d0, w, Ea0)
+                          - (1 - th) * InnerProduct(v0, zt))
                     if g is not None:
-                        b += -(th * so.body_force(mat, g(self.time), w)
-                               + (1 - th) * so.body_force(mat, g(self.time_old), w)) * dxs
+                        b.add(rs, -(th * so.body_force(mat, g(self.time), w)
+                                    + (1 - th) * so.body_force(mat, g(self.time_old), w)))
+
+        self.a = a.into(BilinearForm(self.X), self.mesh)
+        self.b = b.into(LinearForm(self.X), self.mesh)
+        self.force_form = af.into(BilinearForm(self.X), self.mesh) if af.terms else None
 
     # ---------------------------------------------------------- force probes
     def _build_force_probes(self) -> None:
