@@ -239,25 +239,23 @@ def test_moving_mesh_forcing_without_mesh_velocity_does_not_converge():
     assert bad[1] > 20 * good
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="Crank-Nicolson on a moving mesh is first order: the mesh-velocity "
-                          "convection and the pressure term use the new-level geometry only")
-def test_crank_nicolson_second_order_on_moving_mesh():
-    """Implicit Euler is exact in time here, so the Crank-Nicolson error is its time error."""
-    errs = [moving_mesh_run(3, 1, dt=0.2 / n, scheme="crank_nicolson")[1][0] for n in (2, 4)]
+@pytest.mark.parametrize("scheme", ["crank_nicolson", "shifted_crank_nicolson"])
+def test_crank_nicolson_consistent_on_moving_mesh(scheme):
+    """The exact velocity is steady in the reference frame and every term of the residual
+    is weighted consistently over the two levels, so the theta schemes add no time error
+    to the spatial one (implicit Euler's).  Evaluating the mesh-velocity convection or the
+    pressure geometry at the new level only gives a first-order error ~40x larger here."""
+    errs = [moving_mesh_run(3, 1, dt=0.2 / n, scheme=scheme)[1][0] for n in (2, 4)]
     spatial = moving_mesh_run(3, 1)[1][0]
-    rate = math.log2(errs[0] / errs[1])
-    print(f"\nCrank-Nicolson, moving mesh, k=3: L2(v) {errs[0]:.3e} (dt=0.1), "
-          f"{errs[1]:.3e} (dt=0.05), time rate {rate:.2f}; implicit Euler {spatial:.3e}")
-    assert rate >= 2 - RATE_TOL
+    print(f"\n{scheme}, moving mesh, k=3: L2(v) {errs[0]:.3e} (dt=0.1), "
+          f"{errs[1]:.3e} (dt=0.05); implicit Euler {spatial:.3e}")
+    for e in errs:
+        assert e < 1.2 * spatial
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="the prescribed mesh displacement is not initialised from "
-                          "mesh_motion(problem.time) before the first step")
 def test_moving_mesh_run_started_at_positive_time():
     """A run started at t0 = 0.1 from the exact state is as accurate as one from t = 0."""
-    late = moving_mesh_run(2, 1, dt=0.05, t0=0.1, t_end=0.1)
+    late = moving_mesh_run(2, 1, dt=0.05, t0=0.1, t_end=0.2)
     early = moving_mesh_run(2, 1, dt=0.05, t_end=0.2)
     assert late[0].time.Get() == pytest.approx(early[0].time.Get())
     print(f"\nL2(v) at t = 0.2: started at 0.1 {late[1][0]:.3e}, started at 0 {early[1][0]:.3e}")

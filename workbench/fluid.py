@@ -65,19 +65,33 @@ def momentum(model: FluidModel, v, w, kin):
     return out
 
 
-def pressure_term(p, w, kin):
-    """-J p tr(grad w F^{-1}): the pressure, always implicit."""
-    return -kin.J * p * Trace(Grad(w) * kin.Finv)
+def pressure_term(p, w, JFinv):
+    """-p tr(grad w J F^{-1}): the pressure, always implicit.
+
+    ``JFinv`` is J F^{-1} of the mesh map; the theta scheme passes its
+    theta-weighted average over the two time levels, which keeps
+    Crank-Nicolson second order on a moving mesh.
+    """
+    return -p * Trace(Grad(w) * JFinv)
 
 
 def continuity(v, q, kin):
-    """-J tr(grad v F^{-1}) q: incompressibility, always implicit."""
+    """-J tr(grad v F^{-1}) q: incompressibility at the new level, always implicit."""
     return -kin.J * Trace(Grad(v) * kin.Finv) * q
 
 
-def time_derivative(model: FluidModel, v, v_old, w, dt, J_mass, kin=None, d=None, d_old=None):
-    """rho J (v - v_old)/dt . w, minus the ALE mesh-velocity convection when the mesh moves."""
+def time_derivative(model: FluidModel, v, v_old, w, dt, J_mass, mesh=None):
+    """rho J (v - v_old)/dt . w, minus the ALE mesh-velocity convection when the mesh moves.
+
+    ``mesh`` is None for a fixed mesh, else ``(d, d_old, kin, kin_old, theta)``:
+    the convection by the mesh velocity (d - d_old)/dt is weighted by theta
+    over the two levels, ``theta J grad v F^{-1} + (1 - theta) J0 grad v0 F0^{-1}``.
+    """
     out = model.rho * J_mass * InnerProduct(v - v_old, w) / dt
-    if d is not None:
-        out = out - model.rho * kin.J * InnerProduct(Grad(v) * kin.Finv * (d - d_old), w) / dt
+    if mesh is not None:
+        d, d_old, kin, kin_old, theta = mesh
+        G = theta * kin.J * Grad(v) * kin.Finv
+        if kin_old is not None:
+            G = G + (1 - theta) * kin_old.J * Grad(v_old) * kin_old.Finv
+        out = out - model.rho * InnerProduct(G * (d - d_old), w) / dt
     return out

@@ -170,13 +170,19 @@ class MonolithicProblem:
         if mesh_motion is not None:
             Dm = VectorH1(mesh, order=order)
             self.d_mesh, self.d_mesh_old = GridFunction(Dm), GridFunction(Dm)
+            self._motion_new = mesh_motion(self.time)
+            self._motion_old = mesh_motion(self.time_old)
+            self.d_mesh.Set(self._motion_new)
         self.gfu = GridFunction(self.X)
         self.gfu_old = GridFunction(self.X)
+        self._extrapolated = self.gfu.vec.CreateVector()
+        self._have_previous = False
         self._build_forms(get_extension(extension) if self.fsi else None)
         self.newton = Newton(self.a, self.b, self.gfu, self.X.FreeDofs(), self.solver,
                              newton)
         self._build_force_probes()
         self._build_jacobian_probe()
+        self._build_dirichlet_data()
 
     # ------------------------------------------------------------------ spaces
     def _build_spaces(self) -> None:
@@ -233,7 +239,7 @@ class MonolithicProblem:
             if self.mesh_motion is not None:  # a known moving mesh: d is data, not unknown
                 d, d0 = self.d_mesh, self.d_mesh_old
             kin = MeshMap(d, self.dim)
-            mom = fl.momentum(m, v, w, kin) + fl.pressure_term(p, w, kin)
+            mom = fl.momentum(m, v, w, kin) + fl.pressure_term(p, w, kin.J * kin.Finv)
             a.add(rf, fl.continuity(v, q, kin))
             if self.steady:
                 a.add(rf, mom)
@@ -242,11 +248,17 @@ class MonolithicProblem:
                 kin0 = MeshMap(d0, self.dim)
                 J_mass = th * kin.J + (1 - th) * kin0.J
                 moving = self.has_d or self.mesh_motion is not None
-                mesh_moves = dict(kin=kin, d=d, d_old=d0) if moving else {}
-                a.add(rf, fl.time_derivative(m, v, v0, w, dt, J_mass, **mesh_moves)
-                      + th * fl.momentum(m, v, w, kin) + fl.pressure_term(p, w, kin))
+                if moving:
+                    JFinv = th * kin.J * kin.Finv + (1 - th) * kin0.J * kin0.Finv
+                    mesh_now = (d, d0, kin, None, 1.0)  # the instantaneous form for forces
+                else:
+                    JFinv = kin.J * kin.Finv
+                    mesh_now = None
+                a.add(rf, fl.time_derivative(m, v, v0, w, dt, J_mass,
+                                             (d, d0, kin, kin0, th) if moving else None)
+                      + th * fl.momentum(m, v, w, kin) + fl.pressure_term(p, w, JFinv))
                 b.add(rf, (1 - th) * fl.momentum(m, v0, w, kin0))
-                af.add(rf, fl.time_derivative(m, v, v0, w, dt, kin.J, **mesh_moves) + mom)
+                af.add(rf, fl.time_derivative(m, v, v0, w, dt, kin.J, mesh_now) + mom)
             if extension is not None:
                 a.add(rf, extension(d, zt, self.mesh))
             f = so.time_function(m.body_force)
@@ -359,26 +371,56 @@ class MonolithicProblem:
         return jmin
 
     # ---------------------------------------------------------- time levels
-    def set_dirichlet(self) -> None:
-        """Impose the prescribed velocities at the current time on ``gfu``."""
+    def _build_dirichlet_data(self) -> None:
+        """Prescribed velocities: their CFs and the dofs they own.
+
+        ``GridFunction.Set`` on a boundary clears every other dof, so the data
+        are interpolated into a scratch field and copied into the state on
+        their own dofs only (the rest of the state is the Newton start).
+        """
+        self._dirichlet = []
         if not self.bcs.velocity or not self.has_v:
             return
-        vel = self.component("v")
+        V = self.X.components[self.fields.index("v")]
+        self._dirichlet_scratch = GridFunction(V)
         for regex, bc in self.bcs.velocity.items():
-            vel.Set(self.load * bc(self.time), BND, definedon=self.mesh.Boundaries(regex))
+            region = self.mesh.Boundaries(regex)
+            dofs = np.flatnonzero(np.array(V.GetDofs(region), dtype=bool))
+            self._dirichlet.append((self.load * bc(self.time), region, dofs))
 
-    def begin_step(self, t_new: float, dt: float, theta: float) -> None:
-        """Shift the time levels: old <- current, set time, data and old-level terms."""
-        if dt != self.dt.Get() or theta != self.theta.Get():
+    def set_dirichlet(self) -> None:
+        """Impose the prescribed velocities at the current time on ``gfu``, nothing else."""
+        if not self._dirichlet:
+            return
+        target = self.component("v").vec.FV().NumPy()
+        scratch = self._dirichlet_scratch
+        for cf, region, dofs in self._dirichlet:
+            scratch.Set(cf, BND, definedon=region)
+            target[dofs] = scratch.vec.FV().NumPy()[dofs]
+
+    def begin_step(self, t_new: float, dt: float, theta: float, extrapolate: bool = True) -> None:
+        """Shift the time levels: old <- current, set time, data and old-level terms.
+
+        With ``extrapolate`` the Newton start is the linear extrapolation
+        ``2 x_n - x_{n-1}`` of the last two levels (after the first step with
+        an unchanged time step), which saves Newton iterations.
+        """
+        same_dt = dt == self.dt.Get() and theta == self.theta.Get()
+        if not same_dt:
             self.newton.invalidate()
         self.time_old.Set(self.time.Get())
         self.time.Set(t_new)
         self.dt.Set(dt)
         self.theta.Set(theta)
+        if extrapolate and same_dt and self._have_previous:
+            self._extrapolated.data = 2.0 * self.gfu.vec - self.gfu_old.vec
         self.gfu_old.vec.data = self.gfu.vec
-        if self.mesh_motion is not None:
-            self.d_mesh_old.vec.data = self.d_mesh.vec
-            self.d_mesh.Set(self.mesh_motion(self.time))
+        if extrapolate and same_dt and self._have_previous:
+            self.gfu.vec.data = self._extrapolated
+        self._have_previous = True
+        if self.mesh_motion is not None:  # both levels from the data, whatever came before
+            self.d_mesh_old.Set(self._motion_old)
+            self.d_mesh.Set(self._motion_new)
         self.set_dirichlet()
         self.b.Assemble()
 

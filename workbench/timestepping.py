@@ -85,7 +85,8 @@ class TimeLoop:
     Attributes
     ----------
     dt, t_end:
-        Time step and end time (s).
+        Time step and end time (s); the loop runs from the problem's current
+        time to ``t_end``.
     scheme, shift:
         Time scheme name (:data:`SCHEMES`) and the shift c of the shifted
         Crank-Nicolson scheme.
@@ -97,9 +98,9 @@ class TimeLoop:
     shift: float = 1.0
     log: SolveLog = field(default_factory=SolveLog)
 
-    @property
-    def n_steps(self) -> int:
-        return max(1, int(round(self.t_end / self.dt)))
+    def n_steps(self, t_start: float = 0.0) -> int:
+        """Steps from ``t_start`` to ``t_end`` (at least one)."""
+        return max(1, int(round((self.t_end - t_start) / self.dt)))
 
     def run(self, problem, after_step: Callable[[int, float], None],
             progress: Callable[[float, float], None] | None = None) -> None:
@@ -111,7 +112,7 @@ class TimeLoop:
         """
         theta = theta_for(self.scheme, self.dt, self.shift)
         t = problem.time.Get()
-        for step in range(1, self.n_steps + 1):
+        for step in range(1, self.n_steps(t) + 1):
             t_new = t + self.dt
             problem.begin_step(t_new, self.dt, theta)
             stats = problem.solve_current(step)
