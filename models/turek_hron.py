@@ -88,8 +88,12 @@ class Config:
                                "theta = 1/2 + c dt", min=0.0)
     extension: str = param("harmonic_meshdep", "", "mesh extension operator in the fluid",
                            choices=("harmonic_meshdep", "harmonic"))
-    newton_rtol: float = param(1e-8, "", "Newton tolerance: residual reduction per solve",
-                               min=0.0, min_exclusive=True, max=1e-2)
+    newton_rtol: float = param(1e-8, "", "Newton tolerance of steady solves and first "
+                               "steps: residual reduction", min=0.0, min_exclusive=True,
+                               max=1e-2)
+    newton_step_rtol: float = param(1e-4, "", "Newton tolerance of later time steps: "
+                                    "residual reduction from the extrapolated start",
+                                    min=0.0, min_exclusive=True, max=0.1)
     newton_max_iterations: int = param(25, "", "Newton iteration limit per solve", min=1,
                                        max=1000)
     vtk: bool = param(False, "", "write fields to VTK (.vtu + .pvd) in the output directory")
@@ -212,7 +216,7 @@ def build(config: Config):
             displacement_dirichlet="inlet|wall|outlet|cylinder|clamp" if solid else "",
             velocity={"inlet": _inflow(c.U, c.steady)},
             forces={"body": "cylinder|interface"})
-    newton = NewtonSettings(rtol=config.newton_rtol,
+    newton = NewtonSettings(rtol=config.newton_rtol, step_rtol=config.newton_step_rtol,
                             max_iterations=config.newton_max_iterations)
     problem = MonolithicProblem(mesh, order=config.order, fluid=fluid, solid=solid, bcs=bcs,
                                 steady=c.steady, extension=config.extension, newton=newton)

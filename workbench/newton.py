@@ -25,6 +25,10 @@ class NewtonSettings:
 
     Converged when the residual (over free dofs) is below
     ``max(atol, rtol * r0)``, ``r0`` the residual at the start of the solve.
+    Time steps use ``step_rtol`` instead: their start is extrapolated from
+    the last two levels, so ``r0`` measures the extrapolation error, O(dt^2),
+    and a reduction by ``step_rtol`` puts the iteration error well below the
+    scheme's own truncation error, O(dt^3).
 
     Steps are controlled by the affine-invariant natural monotonicity test:
     a step ``x - omega du`` is accepted when the simplified correction
@@ -39,6 +43,7 @@ class NewtonSettings:
     """
 
     rtol: float = 1e-8
+    step_rtol: float = 1e-4
     atol: float = 1e-10
     max_iterations: int = 25
     reuse: bool = True
@@ -93,18 +98,40 @@ class Newton:
         self.inv = self.a.mat.Inverse(self.freedofs, inverse=self.solver)
         self.total_factorizations += 1
 
+    def time_irreducible(self, repeats: int = 3) -> float:
+        """Seconds of one residual evaluation plus one solve with the existing factorisation.
+
+        The least work any implicit step can do; the run's wall time per step
+        is reported against it.  Leaves the iterate unchanged.
+        """
+        import time
+
+        if self.inv is None:
+            self.factorize()
+        best = float("inf")
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            self.residual_norm()
+            self._du.data = self.inv * self._r
+            best = min(best, time.perf_counter() - t0)
+        return best
+
     def invalidate(self) -> None:
         """Forget the factorisation (e.g. after the time step changed)."""
         self.inv = None
 
-    def solve(self, *, time: float = 0.0, step: int = 0) -> NewtonStats:
-        """Iterate to convergence; raise :class:`NewtonDivergence` if it fails."""
+    def solve(self, *, time: float = 0.0, step: int = 0, rtol: float | None = None
+              ) -> NewtonStats:
+        """Iterate to convergence; raise :class:`NewtonDivergence` if it fails.
+
+        ``rtol`` overrides the settings' relative tolerance for this solve.
+        """
         s = self.settings
         stats = NewtonStats()
         res = self.residual_norm()
         stats.residuals.append(res)
         self._check_finite(res, stats, time, step)
-        target = max(s.atol, s.rtol * res)
+        target = max(s.atol, (s.rtol if rtol is None else rtol) * res)
         if res <= target:
             return stats
         fresh = False

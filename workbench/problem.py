@@ -177,6 +177,7 @@ class MonolithicProblem:
         self.gfu_old = GridFunction(self.X)
         self._extrapolated = self.gfu.vec.CreateVector()
         self._have_previous = False
+        self._extrapolating = False
         self._build_forms(get_extension(extension) if self.fsi else None)
         self.newton = Newton(self.a, self.b, self.gfu, self.X.FreeDofs(), self.solver,
                              newton)
@@ -412,10 +413,11 @@ class MonolithicProblem:
         self.time.Set(t_new)
         self.dt.Set(dt)
         self.theta.Set(theta)
-        if extrapolate and same_dt and self._have_previous:
+        self._extrapolating = extrapolate and same_dt and self._have_previous
+        if self._extrapolating:
             self._extrapolated.data = 2.0 * self.gfu.vec - self.gfu_old.vec
         self.gfu_old.vec.data = self.gfu.vec
-        if extrapolate and same_dt and self._have_previous:
+        if self._extrapolating:
             self.gfu.vec.data = self._extrapolated
         self._have_previous = True
         if self.mesh_motion is not None:  # both levels from the data, whatever came before
@@ -425,5 +427,11 @@ class MonolithicProblem:
         self.b.Assemble()
 
     def solve_current(self, step: int = 0):
-        """Newton solve at the current time level; returns :class:`NewtonStats`."""
-        return self.newton.solve(time=self.time.Get(), step=step)
+        """Newton solve at the current time level; returns :class:`NewtonStats`.
+
+        Time steps after the first (``step >= 2``, extrapolated start) use the
+        Newton settings' ``step_rtol``.
+        """
+        settings = self.newton.settings
+        rtol = settings.step_rtol if step >= 2 and self._extrapolating else None
+        return self.newton.solve(time=self.time.Get(), step=step, rtol=rtol)

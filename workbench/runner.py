@@ -131,7 +131,12 @@ def finish_run(rec: Recorder, config, record: Callable[[int, float], None],
             loop = TimeLoop(dt=config.time_step, t_end=config.t_end,
                             scheme=config.time_scheme, shift=config.theta_shift, log=log)
             meta.update(dt=loop.dt, t_end=loop.t_end, time_scheme=loop.scheme)
+            t_loop = _time.perf_counter()
             loop.run(problem, record, progress)
+            per_step = (_time.perf_counter() - t_loop) / max(log.steps, 1)
+            irreducible = problem.newton.time_irreducible()
+            meta.update(wall_per_step_s=per_step, irreducible_step_s=irreducible,
+                        step_cost_ratio=per_step / irreducible)
     except NumericalError as err:
         err.result = result("failed", err.to_dict())
         _write(rec, err.result)
