@@ -43,25 +43,28 @@ def _active(F, E_active):
 
 
 @dataclass(frozen=True)
-class StVenantKirchhoff:
-    """St. Venant-Kirchhoff: W = mu E:E + lambda/2 tr(E)^2.
-
-    Parameters: ``mu``, ``lam`` (Pa), ``rho`` (kg/m^3).
-    """
+class _Isotropic:
+    """An isotropic material given by its Lame constants ``mu``, ``lam`` (Pa) and ``rho``."""
 
     mu: float
     lam: float
     rho: float = 0.0
 
     @classmethod
-    def from_young(cls, E: float, nu: float, rho: float = 0.0) -> StVenantKirchhoff:
+    def from_young(cls, E: float, nu: float, rho: float = 0.0):
+        """From Young's modulus (Pa) and Poisson's ratio."""
         mu, lam = lame(E, nu)
         return cls(mu, lam, rho)
 
     @classmethod
-    def from_shear(cls, mu: float, nu: float, rho: float = 0.0) -> StVenantKirchhoff:
-        """From the shear modulus and Poisson's ratio (the Turek-Hron data)."""
+    def from_shear(cls, mu: float, nu: float, rho: float = 0.0):
+        """From the shear modulus (Pa) and Poisson's ratio (the Turek-Hron data)."""
         return cls(mu, 2 * mu * nu / (1 - 2 * nu), rho)
+
+
+@dataclass(frozen=True)
+class StVenantKirchhoff(_Isotropic):
+    """St. Venant-Kirchhoff: W = mu E:E + lambda/2 tr(E)^2."""
 
     def energy(self, F, E_active=None):
         E = _active(F, E_active)
@@ -81,17 +84,8 @@ def _invariants(F, E_active):
 
 
 @dataclass(frozen=True)
-class NeoHooke:
+class NeoHooke(_Isotropic):
     """Compressible Neo-Hooke: W = mu/2 (I1 - 3) - mu ln J + lambda/2 (ln J)^2."""
-
-    mu: float
-    lam: float
-    rho: float = 0.0
-
-    @classmethod
-    def from_young(cls, E: float, nu: float, rho: float = 0.0) -> NeoHooke:
-        mu, lam = lame(E, nu)
-        return cls(mu, lam, rho)
 
     def energy(self, F, E_active=None):
         I1, J = _invariants(F, E_active)
