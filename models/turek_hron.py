@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from workbench.errors import InputError
-from workbench.params import as_dict, param
+from workbench.params import as_dict, make_config, param
 from workbench.scene import Scene
 
 CASE_NAMES = ("CSM1", "CSM2", "CSM3", "CFD1", "CFD2", "CFD3", "FSI1", "FSI2", "FSI3")
@@ -283,7 +283,27 @@ def run(config: Config, progress=None, out_dir=None):
                       reference=reference_values(config.case))
 
 
+def accuracy_ladder(base: dict):
+    """The accuracy study's ladder: polynomial order k = 2, 3, 4 and mesh levels 0-2.
+
+    Steady cases only (the unsteady ladders over dt belong to the long
+    benchmarks); errors against the fine Featflow values.
+    """
+    from workbench.ladder import LadderSpec
+
+    cfg = make_config(Config, dict(base))
+    if not cfg.steady:
+        raise InputError("case", cfg.case, "a steady case (CSM1, CSM2, CFD1, CFD2, FSI1) for "
+                         "the accuracy ladder")
+    rungs = (("k2 L0", {"order": 2, "level": 0}), ("k3 L0", {"order": 3, "level": 0}),
+             ("k4 L0", {"order": 4, "level": 0}), ("k2 L1", {"order": 2, "level": 1}),
+             ("k3 L1", {"order": 3, "level": 1}), ("k2 L2", {"order": 2, "level": 2}))
+    return LadderSpec(base={"case": cfg.case}, rungs=rungs, quantities=quantity_names(cfg),
+                      reference=reference_values(cfg.case),
+                      sequence=("k2 L0", "k2 L1", "k2 L2"))
+
+
 SCENE = Scene(name="turek_hron",
               summary="Turek-Hron FSI benchmark: CSM1-3, CFD1-3, FSI1-3 (verification)",
               config=Config, run=run, headline=quantity_names,
-              coarse={"case": "FSI1", "order": 2})
+              coarse={"case": "FSI1", "order": 2}, ladder=accuracy_ladder)

@@ -36,6 +36,9 @@ class Scene:
         on e.g. whether a case is steady or periodic).
     coarse:
         Parameter values of a quick, coarse run (smoke tests, examples).
+    ladder:
+        ``ladder(base) -> LadderSpec``: the discretisation ladder of the
+        scene's accuracy study (:mod:`workbench.ladder`), or None.
     """
 
     name: str
@@ -44,6 +47,7 @@ class Scene:
     run: Callable[..., Result]
     headline: Callable[[Any], tuple[str, ...]]
     coarse: Mapping[str, Any] = field(default_factory=dict)
+    ladder: Callable[[dict], Any] | None = None
 
     def make_config(self, values: dict[str, Any] | None = None):
         """Validated config from raw values; raises InputError."""

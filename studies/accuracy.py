@@ -1,0 +1,99 @@
+"""Error against run time for a scene: a ladder of discretisations.
+
+    python -m studies.accuracy turek_hron                 # FSI1: k = 2, 3, 4 and mesh levels
+    python -m studies.accuracy turek_hron --set case=CSM1 --out results/accuracy
+
+Each rung (polynomial order, mesh level, time step -- the scene's ladder)
+runs once; the study records its headline quantities, wall time and ndof,
+the relative error against the published reference (or the finest rung
+where there is none), the observed convergence order along the h-refinement
+sequence, and marks the Pareto front of error against wall time.  Writes
+``accuracy_<scene>.csv``, ``.json`` and a log-log plot ``.png`` into --out.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m studies.accuracy", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("scene")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="base parameter values (e.g. case=FSI1)")
+    p.add_argument("--out", default="results/accuracy", help="output folder")
+    p.add_argument("--threads", type=int, default=None,
+                   help="threads per run (default: all cores)")
+    args = p.parse_args(argv)
+
+    from models import get_scene
+    from workbench import ladder as lad
+    from workbench.errors import InputError
+    from workbench.parallel import threads
+
+    try:
+        scene = get_scene(args.scene)
+        if scene.ladder is None:
+            raise InputError("scene", args.scene, "a scene with an accuracy ladder")
+        spec = scene.ladder(dict(s.partition("=")[::2] for s in args.set))
+        for _, values in spec.rungs:  # reject a bad ladder before anything runs
+            scene.make_config({**spec.base, **values})
+    except InputError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+
+    def report(r):
+        q = "  ".join(f"{k}={v:.6g}" for k, v in r.quantities.items() if v is not None)
+        print(f"  {r.label:<8} {r.status:<10} ndof {r.ndof:>7}  {r.wall_time_s:7.2f} s  {q}",
+              file=sys.stderr)
+
+    t0 = time.perf_counter()
+    print(f"{scene.name} {dict(spec.base)}: {len(spec.rungs)} rungs", file=sys.stderr)
+    with threads(args.threads):
+        rungs = lad.run_ladder(scene, spec.base, spec.rungs, on_rung=report)
+    analysis = lad.analyse(rungs, spec.quantities, spec.reference, list(spec.sequence),
+                           spec.ratio)
+    total = time.perf_counter() - t0
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    stem = out / f"accuracy_{scene.name}"
+    with open(f"{stem}.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["rung", "ndof", "wall_time_s", "status"]
+                   + [f"{q}" for q in spec.quantities] + [f"err_{q}" for q in spec.quantities])
+        for r in rungs:
+            w.writerow([r.label, r.ndof, f"{r.wall_time_s:.3f}", r.status]
+                       + [r.quantities.get(q) for q in spec.quantities]
+                       + [r.errors.get(q) for q in spec.quantities])
+    doc = analysis.to_dict()
+    doc.update(scene=scene.name, base=dict(spec.base), study_wall_time_s=total)
+    Path(f"{stem}.json").write_text(json.dumps(doc, indent=1, default=str))
+    lad.plot(analysis, spec.quantities, f"{stem}.png",
+             title=f"{scene.name} {' '.join(f'{k}={v}' for k, v in spec.base.items())}")
+
+    print(f"\nerror against {analysis.against}; study wall time {total:.1f} s")
+    head = f"{'rung':<8} {'ndof':>7} {'wall s':>8} " + " ".join(f"{q:>12}" for q in spec.quantities)
+    print(head)
+    for r in rungs:
+        errs = " ".join(f"{100 * r.errors[q]:11.4f}%" if math.isfinite(r.errors[q])
+                        else f"{'-':>12}" for q in spec.quantities)
+        print(f"{r.label:<8} {r.ndof:>7} {r.wall_time_s:>8.2f} {errs}")
+    if analysis.orders:
+        print("observed order along " + ", ".join(spec.sequence) + ": "
+              + ", ".join(f"{q} {v:.2f}" if v is not None else f"{q} -"
+                          for q, v in analysis.orders.items()))
+    print("Pareto front: " + "; ".join(f"{q}: {', '.join(v)}" for q, v in analysis.pareto.items()))
+    print(f"written: {stem}.csv, .json, .png")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,36 @@
+"""The error-against-run-time helper: orders, Pareto fronts and a real ladder."""
+
+import math
+
+import pytest
+
+from models import SCENES
+from workbench.ladder import analyse, observed_order, pareto_front, run_ladder
+
+
+def test_observed_order_of_a_second_order_sequence():
+    q = [1.0 + 0.3 * h**2 for h in (0.4, 0.2, 0.1)]
+    assert observed_order(q) == pytest.approx(2.0)
+    assert observed_order([1.0, 1.0, 1.0]) is None  # no change, no order
+
+
+def test_pareto_front_keeps_only_undominated_rungs():
+    pts = [("a", 1.0, 1e-2), ("b", 2.0, 1e-3), ("c", 3.0, 5e-3), ("d", 4.0, 1e-4)]
+    assert pareto_front(pts) == ["a", "b", "d"]
+
+
+def test_csm1_ladder_converges_towards_the_reference():
+    scene = SCENES["turek_hron"]
+    rungs = run_ladder(scene, {"case": "CSM1"},
+                       [("k2", {"order": 2}), ("k3", {"order": 3}), ("k4", {"order": 4})])
+    ref = {"ux_A": -7.18767e-3, "uy_A": -66.1023e-3}
+    a = analyse(rungs, ("ux_A", "uy_A"), ref)
+    assert all(r.status == "succeeded" and r.wall_time_s > 0 for r in rungs)
+    assert rungs[2].ndof > rungs[1].ndof > rungs[0].ndof
+    for q in ("ux_A", "uy_A"):
+        assert rungs[-1].errors[q] < rungs[0].errors[q] and rungs[-1].errors[q] < 1e-3
+        assert a.pareto[q]
+    # without a reference the finest rung is the reference and has zero error
+    b = analyse(rungs, ("uy_A",))
+    assert b.against.startswith("finest") and rungs[-1].errors["uy_A"] == 0.0
+    assert math.isfinite(rungs[0].errors["uy_A"])

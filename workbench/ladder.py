@@ -1,0 +1,194 @@
+"""Error against run time: a ladder of discretisations and its statistics.
+
+A *ladder* is a list of rungs, each a set of parameter values (order, mesh
+level, time step) for one scene.  :func:`run_ladder` runs every rung and
+records its headline quantities, wall time and ndof; :func:`analyse` adds the
+error of every quantity -- against a published reference where one is given,
+against the finest rung otherwise -- the observed convergence order where
+three rungs of one refinement sequence allow it, and the Pareto front of
+error against wall time.  Every scene's accuracy study uses this code.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+
+@dataclass(frozen=True)
+class LadderSpec:
+    """What a scene's accuracy study runs.
+
+    Attributes
+    ----------
+    base:
+        Parameter values shared by every rung.
+    rungs:
+        ``(label, values)`` per rung, coarse to fine.
+    quantities:
+        Quantity keys whose errors are reported.
+    reference:
+        Published values by quantity key, or None (then the finest rung).
+    sequence:
+        Labels of rungs refined by a constant ratio (for the observed order).
+    ratio:
+        The refinement ratio of ``sequence``.
+    """
+
+    base: Mapping[str, Any]
+    rungs: tuple[tuple[str, Mapping[str, Any]], ...]
+    quantities: tuple[str, ...]
+    reference: Mapping[str, float] | None = None
+    sequence: tuple[str, ...] = ()
+    ratio: float = 2.0
+
+
+@dataclass
+class Rung:
+    """One discretisation and what it gave."""
+
+    label: str
+    params: dict[str, Any]
+    quantities: dict[str, float | None] = field(default_factory=dict)
+    wall_time_s: float = float("nan")
+    ndof: int = 0
+    status: str = "not run"
+    errors: dict[str, float] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"label": self.label, "params": self.params, "quantities": self.quantities,
+                "wall_time_s": self.wall_time_s, "ndof": self.ndof, "status": self.status,
+                "errors": self.errors}
+
+
+def run_ladder(scene, base: Mapping[str, Any], rungs: Iterable[tuple[str, Mapping[str, Any]]],
+               on_rung: Callable[[Rung], None] | None = None) -> list[Rung]:
+    """Run ``scene`` at ``base`` updated by each rung's values (a failed rung is kept, marked)."""
+    from .errors import NumericalError
+
+    out = []
+    for label, values in rungs:
+        params = {**base, **values}
+        rung = Rung(label, params)
+        try:
+            res = scene.run(scene.make_config(params))
+        except NumericalError as err:
+            res = err.result
+        if res is not None:
+            rung.quantities = dict(res.quantities)
+            rung.wall_time_s = res.wall_time_s
+            rung.ndof = res.ndof
+            rung.status = res.status
+        out.append(rung)
+        if on_rung is not None:
+            on_rung(rung)
+    return out
+
+
+def _rel(value, ref) -> float:
+    if value is None or ref is None or ref == 0 or not math.isfinite(value):
+        return float("nan")
+    return abs(value - ref) / abs(ref)
+
+
+@dataclass
+class Analysis:
+    """Errors, observed orders and Pareto fronts of a ladder."""
+
+    against: str  # "reference" or "finest rung"
+    rungs: list[Rung]
+    orders: dict[str, float | None]
+    pareto: dict[str, list[str]]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"error_against": self.against, "rungs": [r.to_dict() for r in self.rungs],
+                "observed_order": self.orders, "pareto": self.pareto}
+
+
+def observed_order(values: list[float], ratio: float = 2.0) -> float | None:
+    """Order p from three values on a sequence refined by ``ratio``: (q1-q2)/(q2-q3) = ratio^p."""
+    if len(values) < 3 or any(v is None or not math.isfinite(v) for v in values[-3:]):
+        return None
+    q1, q2, q3 = values[-3:]
+    num, den = q1 - q2, q2 - q3
+    if den == 0 or num == 0 or num / den <= 0:
+        return None
+    return math.log(num / den) / math.log(ratio)
+
+
+def pareto_front(points: list[tuple[str, float, float]]) -> list[str]:
+    """Labels of the points (label, time, error) no other point beats in both time and error."""
+    ok = [p for p in points if math.isfinite(p[1]) and math.isfinite(p[2])]
+    front = []
+    for lab, t, e in ok:
+        if not any((t2 <= t and e2 <= e) and (t2 < t or e2 < e) for _, t2, e2 in ok):
+            front.append(lab)
+    return front
+
+
+def analyse(rungs: list[Rung], quantities: Iterable[str],
+            reference: Mapping[str, float] | None = None,
+            sequence: list[str] | None = None, ratio: float = 2.0) -> Analysis:
+    """Errors of every rung, observed orders along ``sequence`` (rung labels), Pareto fronts.
+
+    Without a ``reference`` the error is against the rung with the most
+    unknowns that succeeded (the finest).
+    """
+    quantities = list(quantities)
+    done = [r for r in rungs if r.status == "succeeded"]
+    if reference:
+        ref, against = dict(reference), "reference"
+    else:
+        finest = max(done, key=lambda r: r.ndof) if done else None
+        ref = dict(finest.quantities) if finest else {}
+        against = f"finest rung ({finest.label})" if finest else "finest rung"
+    for r in rungs:
+        r.errors = {q: _rel(r.quantities.get(q), ref.get(q)) for q in quantities}
+    orders: dict[str, float | None] = {}
+    if sequence:
+        by_label = {r.label: r for r in rungs}
+        seq = [by_label[s] for s in sequence if s in by_label]
+        for q in quantities:
+            orders[q] = observed_order([r.quantities.get(q) for r in seq], ratio)
+    pareto = {q: pareto_front([(r.label, r.wall_time_s, r.errors[q]) for r in done])
+              for q in quantities}
+    return Analysis(against, rungs, orders, pareto)
+
+
+def plot(analysis: Analysis, quantities: Iterable[str], path, title: str = "") -> None:
+    """Log-log error against wall time, one panel per quantity, the Pareto front joined."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    quantities = list(quantities)
+    n = len(quantities)
+    cols = min(n, 2)
+    rows = math.ceil(n / cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 4 * rows), squeeze=False)
+    for ax, q in zip(axes.ravel(), quantities, strict=False):
+        pts = [(r.label, r.wall_time_s, r.errors.get(q, float("nan"))) for r in analysis.rungs]
+        pts = [p for p in pts if math.isfinite(p[1]) and math.isfinite(p[2]) and p[2] > 0]
+        for lab, t, e in pts:
+            ax.loglog(t, e, "o", color="tab:blue")
+            ax.annotate(lab, (t, e), fontsize=7, xytext=(3, 3), textcoords="offset points")
+        front = sorted((p for p in pts if p[0] in analysis.pareto.get(q, [])),
+                       key=lambda p: p[1])
+        if front:
+            ax.loglog([p[1] for p in front], [p[2] for p in front], "-", color="tab:red",
+                      label="Pareto front")
+            ax.legend(fontsize=8)
+        ax.set_xlabel("wall time (s)")
+        ax.set_ylabel(f"relative error of {q}")
+        ax.set_title(q, fontsize=9)
+        ax.grid(True, which="both", alpha=0.3)
+    for ax in axes.ravel()[n:]:
+        ax.axis("off")
+    if title:
+        fig.suptitle(f"{title} (error against {analysis.against})", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
