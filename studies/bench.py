@@ -6,7 +6,10 @@
 
 For every case and quantity it prints the value, the 2006 and the fine
 Featflow reference, the relative error against the fine one, and the run's
-wall time, ndof, steps, Newton iterations and factorisations per step.  This
+wall time, ndof, steps, Newton iterations and factorisations per step, and
+(unsteady cases) the ratio of the wall time per step to the irreducible
+work of a step -- one residual evaluation plus one solve with an existing
+factorisation, timed at the end of the same run.  This
 is a benchmark, not a test: it reports, it does not judge.
 """
 
@@ -68,6 +71,7 @@ def bench_turek_hron(cases, extra: dict[str, str], progress: bool = True) -> lis
                          if res else None,
                          "factorizations_per_step": res.metadata.get("factorizations_per_step")
                          if res else None,
+                         "step_cost_ratio": res.metadata.get("step_cost_ratio") if res else None,
                          "status": res.status if res else "failed",
                          "params": res.params if res else {}})
     return rows
@@ -94,7 +98,8 @@ class _progress:
 
 def print_table(rows: list[dict], out=sys.stdout) -> None:
     head = (f"{'case':<5} {'quantity':<16} {'value':>12} {'ref 2006':>12} {'ref fine':>12} "
-            f"{'error':>8} {'wall s':>8} {'ndof':>7} {'steps':>6} {'newton/st':>9} {'fact/st':>7}")
+            f"{'error':>8} {'wall s':>8} {'ndof':>7} {'steps':>6} {'newton/st':>9} {'fact/st':>7} "
+            f"{'cost/irr':>8}")
     print(head, file=out)
     print("-" * len(head), file=out)
     for r in rows:
@@ -103,7 +108,8 @@ def print_table(rows: list[dict], out=sys.stdout) -> None:
               f"{_fmt(r['ref_2006']):>12} {_fmt(r['ref_fine']):>12} {err:>8} "
               f"{r['wall_time_s']:>8.2f} {_fmt(r['ndof'], 'd'):>7} {_fmt(r['steps'], 'd'):>6} "
               f"{_fmt(r['newton_per_step'], '.2f'):>9} "
-              f"{_fmt(r['factorizations_per_step'], '.3f'):>7}", file=out)
+              f"{_fmt(r['factorizations_per_step'], '.3f'):>7} "
+              f"{_fmt(r['step_cost_ratio'], '.2f'):>8}", file=out)
 
 
 def main(argv=None) -> int:
