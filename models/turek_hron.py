@@ -18,6 +18,7 @@ fluid force on cylinder plus flag) for steady cases; for periodic cases
 """
 
 
+import dataclasses
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -96,12 +97,24 @@ class Config:
                                     min=0.0, min_exclusive=True, max=0.1)
     newton_max_iterations: int = param(25, "", "Newton iteration limit per solve", min=1,
                                        max=1000)
+    rho_s: float = param(0.0, "kg/m^3", "solid density; 0 keeps the case's value", min=0.0)
+    mu_s: float = param(0.0, "Pa", "solid shear modulus; 0 keeps the case's value", min=0.0)
+    nu_s: float = param(0.0, "", "solid Poisson ratio; 0 keeps the case's value", min=0.0,
+                        max=0.49999)
+    U: float = param(0.0, "m/s", "mean inflow velocity; 0 keeps the case's value", min=0.0)
+    ramp_time: float = param(2.0, "s", "the inflow of unsteady cases rises as "
+                             "(1 - cos(pi t / ramp_time)) / 2 up to ramp_time (0: at once)",
+                             min=0.0)
     vtk: bool = param(False, "", "write fields to VTK (.vtu + .pvd) in the output directory")
     vtk_every: int = param(10, "", "write VTK every n-th time step", min=1)
 
     @property
     def data(self) -> CaseData:
-        return CASES[self.case]
+        """The case's physical data with the overrides given (rho_s, mu_s, nu_s, U)."""
+        c = CASES[self.case]
+        over = {k: getattr(self, k) for k in ("rho_s", "mu_s", "nu_s", "U")
+                if getattr(self, k) > 0}
+        return dataclasses.replace(c, **over) if over else c
 
     @property
     def steady(self) -> bool:
@@ -175,17 +188,17 @@ def make_mesh(physics: str, order: int, level: int = 0):
 
 
 # -------------------------------------------------------------------- build
-def _inflow(U: float, steady: bool):
-    """Parabolic inflow of mean velocity U, ramped by (1 - cos(pi t / 2)) / 2 for t < 2 s."""
+def _inflow(U: float, steady: bool, ramp_time: float = 2.0):
+    """Parabolic inflow of mean velocity U, ramped by (1 - cos(pi t / T)) / 2 for t < T."""
     from ngsolve import CoefficientFunction, IfPos, cos, y
 
     H = H_CHANNEL
     profile = 1.5 * U * y * (H - y) / (H / 2) ** 2
 
     def bc(t):
-        if steady:
+        if steady or ramp_time <= 0:
             return CoefficientFunction((profile, 0.0))
-        ramp = IfPos(2.0 - t, 0.5 * (1 - cos(np.pi * t / 2)), 1.0)
+        ramp = IfPos(ramp_time - t, 0.5 * (1 - cos(np.pi * t / ramp_time)), 1.0)
         return CoefficientFunction((profile * ramp, 0.0))
 
     return bc
@@ -214,7 +227,7 @@ def build(config: Config):
         bcs = BoundaryConditions(
             velocity_dirichlet=walls,
             displacement_dirichlet="inlet|wall|outlet|cylinder|clamp" if solid else "",
-            velocity={"inlet": _inflow(c.U, c.steady)},
+            velocity={"inlet": _inflow(c.U, c.steady, config.ramp_time)},
             forces={"body": "cylinder|interface"})
     newton = NewtonSettings(rtol=config.newton_rtol, step_rtol=config.newton_step_rtol,
                             max_iterations=config.newton_max_iterations)
