@@ -77,7 +77,11 @@ class DaskExecutor:
         """Connect to the scheduler and start the dispatcher thread."""
         from distributed import Client
 
-        self.client = Client(self.settings.scheduler, timeout=30, set_as_default=False)
+        try:
+            self.client = Client(self.settings.scheduler, timeout=20, set_as_default=False)
+        except OSError as exc:
+            raise RuntimeError(f"cannot reach the Dask scheduler at {self.settings.scheduler}: "
+                               f"{exc}") from None
         self.client.subscribe_topic(PROGRESS_TOPIC, lambda ev: self._events.put(("progress",
                                                                                  ev[1])))
         self._thread = threading.Thread(target=self._dispatch, name="fsi-dask-dispatcher",
