@@ -28,7 +28,9 @@ class NewtonSettings:
     Time steps use ``step_rtol`` instead: their start is extrapolated from
     the last two levels, so ``r0`` measures the extrapolation error, O(dt^2),
     and a reduction by ``step_rtol`` puts the iteration error well below the
-    scheme's own truncation error, O(dt^3).
+    scheme's own truncation error, O(dt^3).  A correction below ``utol``
+    times the iterate is round-off: the solve stops there (stiff, nearly
+    incompressible solids reach that floor above ``rtol``).
 
     Steps are controlled by the affine-invariant natural monotonicity test:
     a step ``x - omega du`` is accepted when the simplified correction
@@ -44,6 +46,7 @@ class NewtonSettings:
 
     rtol: float = 1e-8
     step_rtol: float = 1e-4
+    utol: float = 1e-12
     atol: float = 1e-10
     max_iterations: int = 25
     reuse: bool = True
@@ -144,8 +147,10 @@ class Newton:
             if stats.iterations >= s.max_iterations:
                 raise NewtonDivergence(f"no convergence in {s.max_iterations} iterations",
                                        time=time, step=step, residuals=stats.residuals)
-            stats.iterations += 1
             norm_du = Norm(self._du)
+            if norm_du <= s.utol * Norm(self.x.vec):
+                break  # the correction is at round-off: the residual is its noise floor
+            stats.iterations += 1
             self._x0.data = self.x.vec
             while True:
                 self.x.vec.data = self._x0 - omega * self._du
