@@ -285,6 +285,8 @@ def run(config: Config, progress=None, out_dir=None):
         forces = problem.forces()
         if "body" in forces:
             row.update(drag=forces["body"][0], lift=forces["body"][1])
+        if not config.steady:
+            row["kinetic_energy"] = problem.kinetic_energy()
         rec.add(step, row)
 
     def quantities(series):

@@ -337,6 +337,25 @@ class MonolithicProblem:
         return {name: np.array([-InnerProduct(self._force_vec, chi.vec) for chi in chis])
                 for name, chis in self._probes.items()}
 
+    def kinetic_energy(self) -> float:
+        """Kinetic energy (J, per unit depth in 2D) of fluid and solid in the current state."""
+        if not self.has_v:
+            return 0.0
+        from ngsolve import Integrate
+
+        v = self.component("v")
+        total = 0.0
+        if self.fluid is not None:
+            d = self.d_mesh if self.mesh_motion is not None else self.component("d")
+            J = MeshMap(d, self.dim).J
+            total += Integrate(0.5 * self.fluid.rho * J * InnerProduct(v, v), self.mesh,
+                               definedon=self.mesh.Materials(self.fluid.region))
+        if self.solid is not None:
+            for region, mat in self.solid.materials.items():
+                total += Integrate(0.5 * mat.rho * InnerProduct(v, v), self.mesh,
+                                   definedon=self.mesh.Materials(region))
+        return float(total)
+
     # ------------------------------------------------------- mesh jacobian
     def _build_jacobian_probe(self) -> None:
         self._jac_points = None

@@ -33,6 +33,7 @@ class SolveLog:
     newton_iterations: int = 0
     factorizations: int = 0
     det_F_min: float = 1.0
+    load_splits: int = 0  # steady solves: how often the load increment was halved
 
     def add(self, stats) -> None:
         self.newton_iterations += stats.iterations
@@ -44,7 +45,7 @@ class SolveLog:
                 "factorizations": self.factorizations,
                 "newton_iterations_per_step": self.newton_iterations / n,
                 "factorizations_per_step": self.factorizations / n,
-                "det_F_min": self.det_F_min}
+                "det_F_min": self.det_F_min, "load_splits": self.load_splits}
 
 
 def solve_steady(problem, log: SolveLog, max_splits: int = 4) -> None:
@@ -68,6 +69,7 @@ def solve_steady(problem, log: SolveLog, max_splits: int = 4) -> None:
             if splits >= max_splits:
                 raise
             splits += 1
+            log.load_splits = splits
             inc *= 0.5
             problem.gfu.vec.data = saved
             problem.newton.invalidate()
