@@ -1,0 +1,235 @@
+"""Numerical stability on stiff and extreme cases: a catalogue and what happened in each.
+
+    python -m studies.stability                    # every case of every registered scene
+    python -m studies.stability --only added_mass  # cases whose name starts with that
+    python -m studies.stability --list
+
+Each case runs one scene with extreme parameters and is classified:
+
+* ``converged`` -- the run succeeded (Newton iterations per step, smallest
+  mesh Jacobian, and where it applies the energy growth are reported);
+* ``adapted``   -- it succeeded after the solver adapted (load continuation);
+* ``rejected``  -- refused up front with a clear message (no solve started);
+* ``failed``    -- stopped with a typed numerical error (reason, time, step,
+  last residuals); the partial result is kept.
+
+A run never counts as converged when its quantities are not finite or the
+mesh map folded: those are checks of the catalogue itself.  Writes
+``stability.csv``, ``stability.json`` and (per case) the result HDF5 files
+into --out.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+
+@dataclass(frozen=True)
+class Case:
+    """One entry of the catalogue."""
+
+    name: str
+    scene: str
+    params: dict[str, Any]
+    what: str
+    compare_with: str | None = None  # name of a case this one is measured against
+    watch_energy: bool = False
+    tags: tuple[str, ...] = field(default_factory=tuple)
+
+
+def turek_hron_cases() -> list[Case]:
+    """Stiff and extreme variants of the benchmark geometry."""
+    cases = []
+    fsi3 = {"case": "FSI3", "order": 2, "ramp_time": 0.2, "end_time": 0.4, "dt": 0.002}
+    for rho in (1000, 500, 100, 50, 10):
+        cases.append(Case(f"added_mass_rho{rho}", "turek_hron", {**fsi3, "rho_s": rho},
+                          f"FSI3 with solid density {rho} kg/m^3 (density ratio {rho / 1000:g})",
+                          watch_energy=True))
+    for scheme in ("implicit_euler", "crank_nicolson", "shifted_crank_nicolson"):
+        cases.append(Case(f"dt_large_{scheme}", "turek_hron",
+                          {**fsi3, "dt": 0.05, "end_time": 1.0, "time_scheme": scheme},
+                          f"FSI3, dt = 0.05 s (about a quarter of the flag's period), {scheme}",
+                          watch_energy=True))
+        cases.append(Case(f"dt_tiny_{scheme}", "turek_hron",
+                          {**fsi3, "dt": 1e-6, "end_time": 1e-5, "time_scheme": scheme},
+                          f"FSI3, dt = 1e-6 s, ten steps, {scheme}", watch_energy=True))
+    for k in (2, 4):
+        for nu in (0.49, 0.499, 0.4999):
+            cases.append(Case(f"incompressible_nu{nu}_k{k}", "turek_hron",
+                              {"case": "CSM1", "order": k, "nu_s": nu},
+                              f"CSM1 with Poisson ratio {nu}, k = {k}",
+                              compare_with=f"incompressible_nu{nu}_k4" if k == 2 else None))
+    for mu in (5e4, 5e3):
+        cases.append(Case(f"large_deformation_mu{mu:g}", "turek_hron",
+                          {"case": "FSI2", "order": 2, "mu_s": mu, "rho_s": 1000,
+                           "ramp_time": 0.5, "end_time": 2.0, "dt": 0.005},
+                          f"FSI2 flow on a flag of shear modulus {mu:g} Pa: it bends until "
+                          "the mesh extension cannot follow", watch_energy=True))
+    cases.append(Case("large_deformation_steady_mu500", "turek_hron",
+                      {"case": "FSI1", "order": 2, "mu_s": 500.0, "U": 1.0},
+                      "steady FSI1 geometry, U = 1 m/s, flag shear modulus 500 Pa"))
+    for U in (2.0, 4.0):
+        cases.append(Case(f"high_re_U{U:g}", "turek_hron",
+                          {"case": "CFD3", "order": 2, "U": U, "ramp_time": 0.5,
+                           "end_time": 1.5, "dt": 0.005},
+                          f"CFD3 flow, mean inflow {U:g} m/s (Re = {U * 0.1 / 1e-3:g})",
+                          watch_energy=True))
+    cases.append(Case("rejected_nu_half", "turek_hron", {"case": "CSM1", "nu_s": 0.5},
+                      "Poisson ratio 0.5: a compressible formulation cannot take it"))
+    cases.append(Case("rejected_negative_dt", "turek_hron", {"case": "FSI3", "dt": -1e-3},
+                      "a negative time step"))
+    return cases
+
+
+#: The catalogue of each scene (a scene module adds its cases here when it lands).
+CATALOGUES = {"turek_hron": turek_hron_cases}
+
+
+def catalogue() -> list[Case]:
+    from models import SCENES
+
+    return [c for name, make in CATALOGUES.items() if name in SCENES for c in make()]
+
+
+def energy_growth(series: dict) -> float | None:
+    """Largest kinetic energy after the first tenth of the run over the largest before it,
+    relative to the largest overall (1 = no growth beyond what the loads explain)."""
+    e = series.get("kinetic_energy")
+    if e is None or len(e) < 5:
+        return None
+    return float(max(e) / max(max(e[: max(2, len(e) // 10)]), 1e-300))
+
+
+def run_case(case: Case, out: Path) -> dict[str, Any]:
+    """Run one case and classify the outcome."""
+    from models import get_scene
+    from workbench.errors import InputError, NumericalError
+
+    row: dict[str, Any] = {"case": case.name, "scene": case.scene, "what": case.what,
+                           "params": case.params}
+    scene = get_scene(case.scene)
+    t0 = time.perf_counter()
+    try:
+        cfg = scene.make_config(case.params)
+    except InputError as err:
+        row.update(outcome="rejected", detail=str(err), wall_time_s=time.perf_counter() - t0)
+        return row
+    try:
+        res = scene.run(cfg, out_dir=out / case.name)
+        err = None
+    except NumericalError as e:
+        res, err = e.result, e
+    row["wall_time_s"] = time.perf_counter() - t0
+    if res is not None:
+        meta = res.metadata
+        row.update(ndof=res.ndof, steps=meta.get("steps"),
+                   newton_per_step=meta.get("newton_iterations_per_step"),
+                   det_F_min=meta.get("det_F_min"), quantities=res.quantities)
+        if case.watch_energy:
+            row["energy_growth"] = energy_growth(res.series)
+    if err is not None:
+        row.update(outcome="failed", reason=err.reason, detail=err.message, time=err.time,
+                   step=err.step, residuals=err.residuals[-6:])
+        return row
+    finite = all(v is None or math.isfinite(v) for v in res.quantities.values())
+    folded = (row.get("det_F_min") is not None and row["det_F_min"] <= 0)
+    if not finite or folded:  # must never happen: a silent bad result
+        row.update(outcome="silently wrong", detail="non-finite quantities or folded mesh")
+    elif res.metadata.get("load_splits"):
+        row.update(outcome="adapted",
+                   detail=f"load continuation, {res.metadata['load_splits']} halvings")
+    else:
+        row.update(outcome="converged", detail="")
+    return row
+
+
+def _compare(rows: list[dict]) -> None:
+    """Locking and similar: the change of each quantity against the case it is measured with."""
+    by = {r["case"]: r for r in rows}
+    for case in catalogue():
+        r, other = by.get(case.name), by.get(case.compare_with or "")
+        if not r or not other or "quantities" not in r or "quantities" not in other:
+            continue
+        diffs = {}
+        for q, v in r["quantities"].items():
+            ref = other["quantities"].get(q)
+            if v is not None and ref:
+                diffs[q] = abs(v - ref) / abs(ref)
+        r["against"] = case.compare_with
+        r["relative_difference"] = diffs
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m studies.stability", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--only", action="append", default=[], metavar="PREFIX",
+                   help="run only cases whose name starts with PREFIX (repeatable)")
+    p.add_argument("--list", action="store_true", help="list the catalogue and exit")
+    p.add_argument("--out", default="results/stability")
+    p.add_argument("--threads", type=int, default=None)
+    args = p.parse_args(argv)
+    from workbench.parallel import threads
+
+    cases = [c for c in catalogue() if not args.only or any(c.name.startswith(o)
+                                                            for o in args.only)]
+    if args.list:
+        for c in cases:
+            print(f"{c.name:<36} {c.scene:<12} {c.what}")
+        return 0
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    t0 = time.perf_counter()
+    for c in cases:
+        with threads(args.threads):
+            row = run_case(c, out)
+        rows.append(row)
+        print(f"{c.name:<36} {row['outcome']:<10} {row.get('wall_time_s', 0):7.1f} s  "
+              f"{row.get('reason', '')} {row.get('detail', '')[:90]}", file=sys.stderr)
+    _compare(rows)
+    total = time.perf_counter() - t0
+    (out / "stability.json").write_text(json.dumps({"rows": rows, "wall_time_s": total},
+                                                   indent=1, default=str))
+    cols = ["case", "outcome", "wall_time_s", "ndof", "steps", "newton_per_step", "det_F_min",
+            "energy_growth", "reason", "time", "step", "against", "detail"]
+    with open(out / "stability.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(cols + ["relative_difference"])
+        for r in rows:
+            w.writerow([r.get(k) for k in cols] + [json.dumps(r.get("relative_difference"))])
+    print_table(rows)
+    print(f"study wall time {total:.1f} s; written {out}/stability.csv, .json")
+    return 1 if any(r["outcome"] == "silently wrong" for r in rows) else 0
+
+
+def _f(v, spec):
+    return "-" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, spec)
+
+
+def print_table(rows: list[dict], file=sys.stdout) -> None:
+    print(f"{'case':<36} {'outcome':<10} {'wall s':>7} {'newton/st':>9} {'detF min':>8} "
+          f"{'E growth':>8}  reason / detail", file=file)
+    for r in rows:
+        extra = r.get("reason", "") or ""
+        if r.get("relative_difference"):
+            extra += "vs " + r["against"] + ": " + ", ".join(
+                f"{q} {100 * d:.2f}%" for q, d in r["relative_difference"].items())
+        elif r.get("detail"):
+            extra += (" " if extra else "") + r["detail"][:70]
+        if r.get("time") is not None and r.get("outcome") == "failed":
+            extra += f" (t = {r['time']:.4g} s, step {r['step']})"
+        print(f"{r['case']:<36} {r['outcome']:<10} {_f(r.get('wall_time_s'), '7.1f')} "
+              f"{_f(r.get('newton_per_step'), '9.2f')} {_f(r.get('det_F_min'), '8.3f')} "
+              f"{_f(r.get('energy_growth'), '8.2f')}  {extra}", file=file)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
