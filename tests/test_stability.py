@@ -1,0 +1,32 @@
+"""The stability catalogue's classification, on its cases that run in seconds."""
+
+from studies.stability import Case, catalogue, run_case
+
+
+def test_rejected_input_never_starts_a_solve(tmp_path):
+    case = Case("bad", "turek_hron", {"case": "CSM1", "nu_s": 0.5}, "nu = 0.5")
+    row = run_case(case, tmp_path)
+    assert row["outcome"] == "rejected" and "'nu_s'" in row["detail"]
+    assert not (tmp_path / "bad").exists()  # nothing was written, nothing was run
+
+
+def test_newton_failure_is_classified_with_its_reason(tmp_path):
+    case = Case("maxit", "turek_hron",
+                {"case": "CSM1", "order": 2, "newton_max_iterations": 1}, "one iteration")
+    row = run_case(case, tmp_path)
+    assert row["outcome"] == "failed" and row["reason"] == "newton_divergence"
+    assert row["residuals"] and (tmp_path / "maxit" / "result.h5").exists()
+
+
+def test_stiff_solid_converges_and_reports_its_solver_statistics(tmp_path):
+    case = Case("stiff", "turek_hron", {"case": "CSM1", "order": 2, "nu_s": 0.4999}, "locking")
+    row = run_case(case, tmp_path)
+    assert row["outcome"] in ("converged", "adapted")
+    assert row["newton_per_step"] >= 1 and row["ndof"] > 0
+
+
+def test_catalogue_covers_the_required_families():
+    names = [c.name for c in catalogue()]
+    for family in ("added_mass", "dt_large", "dt_tiny", "incompressible", "large_deformation",
+                   "high_re", "rejected"):
+        assert any(n.startswith(family) for n in names), family
