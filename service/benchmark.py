@@ -9,6 +9,7 @@ wall times and their ratio (the target for 2 workers is at most 0.6).
 from __future__ import annotations
 
 import argparse
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -43,6 +44,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     base = {"case": "CSM3", "order": 2, "dt": 0.01, "end_time": args.end_time}
     vary = {"theta_shift": [1.0 + 0.125 * i for i in range(args.jobs)]}
+    load_before = os.getloadavg()[0]
     with tempfile.TemporaryDirectory(prefix="fsi-bench-") as tmp:
         t1 = time_sweep(1, base, vary, Path(tmp) / "one")
         t2 = time_sweep(2, base, vary, Path(tmp) / "two")
@@ -52,6 +54,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  2 workers: {t2:7.2f} s")
     print(f"  ratio    : {ratio:7.3f}  (target <= {TARGET_RATIO}: "
           f"{'met' if ratio <= TARGET_RATIO else 'NOT met'})")
+    print(f"  {os.cpu_count()} cores; 1-minute load average {load_before:.2f} before the runs "
+          "(other work on the cores hides the speed-up of the second worker)")
     return 0
 
 
