@@ -10,7 +10,7 @@ import importlib
 
 from workbench.scene import Scene
 
-_MODULES = ("turek_hron",)
+_MODULES = ("turek_hron", "robotic_fish")
 
 
 def _load() -> dict[str, Scene]:

@@ -1,0 +1,530 @@
+"""Scene ``robotic_fish``: the MFC-driven soft robotic fish of Zhao et al. (2014), head clamped.
+
+A laminate -- one CFRP plate between two Macro Fiber Composite (MFC) plates,
+a steel weight on the head -- clamped at its head in a tank of Fluorinert
+FC-3283.  The two MFC plates are driven in antiphase, the laminate bends and
+the tail beats laterally; the fluid's reaction is the thrust.
+
+Axes (SI units): x along the body, head at small x, tail at large x; y
+vertical (body height); z lateral (the direction of the tail's beat).
+
+* ``dim=3``: the laminate layers as thin solids of the planform (body height
+  tapering from the head to the peduncle, then the caudal fin), in the
+  590 x 133 x 440 mm tank, open (zero pressure, do-nothing) on top.
+* ``dim=2``: the section in the plane of motion (x, z): the laminate as a 2D
+  strip of the summed layer thicknesses in the 590 x 440 mm tank section.
+  2D meshes' second coordinate is the lateral z.  The laminate is a plate in
+  cylindrical bending (no strain along the height, the core's plane strain);
+  the MFC's 2D stiffness is chosen so that its fibre-direction modulus is the
+  plate modulus Ex / (1 - nu_xy nu_yx) and its active strain along x is
+  eps_x + nu_yx eps_y (the stress the cross-fibre free strain adds when the
+  height cannot contract).  There is no "top" in the plane of motion: the
+  zero-pressure opening is the tank wall behind the tail.  Forces are
+  computed per metre of depth and multiplied by ``depth_2d`` (default the
+  planform's mean body height, area / length), so ``thrust_mean`` is in N;
+  ``thrust_mean_per_depth`` is the per-metre value.
+
+Actuation: each MFC plate carries the active Green-Lagrange strain
+diag(d33, d31) V / W (3D: diag(d33, d31, 0) V / W) of its drive voltage V(t),
+plate ``mfc_a`` (+z side) V_a = V_mid + V_amp s(t), plate ``mfc_b`` (-z side)
+V_b = V_mid - V_amp s(t) with s = sin(2 pi f t) or its sign (square wave),
+V_mid and V_amp from ``voltage_min``/``voltage_max`` (-500 / +1500 V), the
+whole voltage ramped in smoothly over ``ramp_cycles`` cycles.
+
+Thin layers (0.2 and 0.3 mm over 167 mm): one element layer per material
+through the thickness, stretched along the body (aspect ratio about 10 at
+level 0), with polynomial order ``order`` (default 3) resolving the bending.
+See ``docs/robotic_fish.md`` for the measurements behind this choice.
+
+Quantities: ``thrust_mean`` (N, positive forward = tail to head = -x; mean
+over the last ``average_cycles`` full drive cycles), ``tail_amplitude`` (m,
+half the peak-to-peak lateral tail-tip displacement over those cycles),
+``tail_mean``, ``tail_frequency`` (Hz, from the last full period of the tail
+motion), ``thrust_amplitude``, ``lateral_force_mean``; in 2D also
+``thrust_mean_per_depth`` (N/m).  Series: ``time``, ``voltage_a``,
+``voltage_b``, ``tail_z``, ``tail_x``, ``thrust``, ``force_lateral``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from workbench.errors import InputError
+from workbench.params import as_dict, param
+from workbench.scene import Scene
+
+MM = 1e-3
+
+# ------------------------------------------------------------ material data (spec, table)
+RHO_CFRP, E_CFRP, NU_CFRP = 1700.0, 29.5e9, 0.3
+RHO_STEEL, E_STEEL, NU_STEEL = 7850.0, 20e9, 0.3  # 20 GPa as published
+RHO_MFC = 5440.0
+MFC_EX, MFC_EY, MFC_G, MFC_NU_XY = 30.336e9, 15.857e9, 5.515e9, 0.31
+#: *Assumption* for the through-thickness (z) constants the paper does not give: the
+#: MFC is transversely isotropic about the fibre axis (Ez = Ey, nu_xz = nu_xy,
+#: G_xz = G_xy) with nu_yz = 0.31 and G_yz = Ey / (2 (1 + nu_yz)).
+MFC_NU_YZ = 0.31
+#: FC-3283
+RHO_FLUID, MU_FLUID = 1820.0, 1.4e-3
+#: Piezoelectric coefficients (m/V) per field regime (the MFC P1 data sheet values of the spec).
+D_COEFFS = {"low": (400e-12, -170e-12), "high": (460e-12, -210e-12)}
+
+
+def mfc_nu_yx() -> float:
+    return MFC_NU_XY * MFC_EY / MFC_EX
+
+
+@dataclass(frozen=True)
+class Config:
+    """Parameters of a robotic-fish run (SI units)."""
+
+    dim: int = param(2, "", "2: section in the plane of motion (x, z); 3: the full scene",
+                     choices=(2, 3))
+    frequency: float = param(3.0, "Hz", "drive frequency f", min=0.0, min_exclusive=True,
+                             max=200.0)
+    waveform: str = param("sine", "", "drive voltage wave form (the paper's force sweep used "
+                          "square)", choices=("sine", "square"))
+    voltage_min: float = param(-500.0, "V", "lowest drive voltage (MFC rating: -500 V)",
+                               min=-500.0, max=1500.0)
+    voltage_max: float = param(1500.0, "V", "highest drive voltage (MFC rating: +1500 V)",
+                               min=-500.0, max=1500.0)
+    field_regime: str = param("high", "", "piezo coefficients: low field (d33 400, d31 -170 "
+                              "pm/V) or high field (460, -210 pm/V)", choices=("low", "high"))
+    d33: float = param(0.0, "m/V", "fibre-direction coefficient; 0 takes the field regime's",
+                       min=0.0, max=2e-9)
+    d31: float = param(0.0, "m/V", "cross-fibre coefficient; 0 takes the field regime's",
+                       min=-2e-9, max=0.0)
+    electrode_distance: float = param(0.5e-3, "m", "electrode distance W in eps = d V / W "
+                                      "(0.5 mm: the MFC's interdigitated electrode pitch, "
+                                      "which reproduces the data sheet's free strain; the "
+                                      "paper's 0.0533 mm gives ten times that)",
+                                      min=1e-6, max=1e-2)
+    fluid: bool = param(True, "", "false: the fish in vacuum (no fluid is assembled)")
+    cycles: float = param(3.0, "", "drive cycles simulated", min=1.0, max=200.0)
+    average_cycles: int = param(1, "", "last full cycles the mean thrust and the tail "
+                                "amplitude are taken over", min=1, max=100)
+    ramp_cycles: float = param(1.0, "", "cycles over which the voltage is ramped in "
+                               "smoothly, (1 - cos) / 2; 0 switches it on at once",
+                               min=0.0, max=50.0)
+    steps_per_cycle: int = param(20, "", "time steps per drive cycle", min=4, max=10000)
+    max_dt: float = param(5e-3, "s", "largest time step (bounds dt at low frequencies)",
+                          min=0.0, min_exclusive=True, max=1.0)
+    order: int = param(2, "", "polynomial order k of velocity and displacement (pressure "
+                       "k-1); the geometry is curved to the same order", min=2, max=6)
+    level: int = param(0, "", "mesh refinement level: each level halves the element sizes "
+                       "along the body and in the fluid", min=0, max=4)
+    body_h: float = param(0.0, "m", "element size along the body at level 0; 0 takes 2 mm "
+                          "(2D) / 15 mm (3D)", min=0.0, max=0.05)
+    far_h: float = param(0.0, "m", "largest element size in the tank at level 0; 0 takes "
+                         "40 mm (2D) / 120 mm (3D)", min=0.0, max=0.2)
+    length: float = param(0.167, "m", "body length, head to tail tip", min=0.05, max=0.4)
+    mfc_length: float = param(0.085, "m", "MFC active length from the head", min=0.01,
+                              max=0.3)
+    mfc_height: float = param(0.028, "m", "MFC active height (3D; clipped to the body "
+                              "outline)", min=0.005, max=0.1)
+    head_height: float = param(0.035, "m", "body height at the head (3D)", min=0.005,
+                               max=0.1)
+    peduncle_height: float = param(0.010, "m", "body height at the peduncle (3D)",
+                                   min=0.002, max=0.1)
+    peduncle_x: float = param(0.130, "m", "peduncle position from the head", min=0.02,
+                              max=0.4)
+    fin_height: float = param(0.040, "m", "caudal fin height at the trailing edge (3D)",
+                              min=0.002, max=0.13)
+    weight_length: float = param(0.010, "m", "length of the steel weight on the head "
+                                 "(assumption: not given in the paper)", min=0.001,
+                                 max=0.05)
+    t_cfrp: float = param(0.2e-3, "m", "CFRP plate thickness", min=1e-5, max=5e-3)
+    t_mfc: float = param(0.3e-3, "m", "thickness of each MFC plate", min=1e-5, max=5e-3)
+    t_weight: float = param(2.5e-3, "m", "total thickness of the head with the steel "
+                            "weight", min=1e-4, max=2e-2)
+    depth_2d: float = param(0.0, "m", "2D: depth the per-metre forces are multiplied by; 0 "
+                            "takes the planform's mean body height (area / length)",
+                            min=0.0, max=10.0)
+    time_scheme: str = param("shifted_crank_nicolson", "", "time discretisation",
+                             choices=("implicit_euler", "crank_nicolson",
+                                      "shifted_crank_nicolson"))
+    theta_shift: float = param(1.0, "1/s", "c of the shifted Crank-Nicolson scheme, "
+                               "theta = 1/2 + c dt", min=0.0)
+    newton_rtol: float = param(1e-8, "", "Newton tolerance: residual reduction per solve",
+                               min=0.0, min_exclusive=True, max=1e-2)
+    newton_max_iterations: int = param(25, "", "Newton iteration limit per solve", min=1,
+                                       max=1000)
+    extension: str = param("harmonic_meshdep", "", "mesh extension operator in the fluid",
+                           choices=("harmonic_meshdep", "harmonic"))
+    newton_reuse: bool = param(False, "", "reuse the factorised Jacobian across Newton "
+                               "iterations (off: the reuse policy stalls on this slender "
+                               "laminate, see docs/robotic_fish.md)")
+    vtk: bool = param(False, "", "write fields to VTK (.vtu + .pvd) in the output directory")
+    vtk_every: int = param(10, "", "write VTK every n-th time step", min=1)
+
+    steady = False
+
+    @property
+    def time_step(self) -> float:
+        return min(1.0 / (self.frequency * self.steps_per_cycle), self.max_dt)
+
+    @property
+    def t_end(self) -> float:
+        return self.cycles / self.frequency
+
+    @property
+    def coefficients(self) -> tuple[float, float]:
+        """(d33, d31) in m/V: the given ones, else the field regime's."""
+        d33, d31 = D_COEFFS[self.field_regime]
+        return (self.d33 or d33, self.d31 or d31)
+
+    def check(self) -> None:
+        if not self.voltage_max > self.voltage_min:
+            raise InputError("voltage_max", self.voltage_max,
+                             f"a number > voltage_min = {self.voltage_min}")
+        if self.average_cycles > self.cycles - self.ramp_cycles:
+            raise InputError("average_cycles", self.average_cycles,
+                             f"at most cycles - ramp_cycles = {self.cycles - self.ramp_cycles}")
+        if self.mfc_length + 1e-9 > self.length or self.peduncle_x + 1e-9 > self.length:
+            raise InputError("length", self.length, "longer than mfc_length and peduncle_x")
+        if self.weight_length + 1e-9 > self.mfc_length:
+            raise InputError("weight_length", self.weight_length,
+                             f"shorter than mfc_length = {self.mfc_length}")
+        if not self.t_weight > self.t_cfrp + 2 * self.t_mfc:
+            raise InputError("t_weight", self.t_weight,
+                             f"thicker than the laminate, {self.t_cfrp + 2 * self.t_mfc}")
+        if self.time_step * 2 > self.t_end:
+            raise InputError("cycles", self.cycles, "long enough for two time steps")
+        if self.length > 0.9 * TANK[0]:
+            raise InputError("length", self.length, f"well inside the tank, {TANK[0]} m")
+        if self.dim == 3 and max(self.head_height, self.fin_height) > 0.9 * TANK[1]:
+            raise InputError("fin_height", self.fin_height, f"below the tank height {TANK[1]}")
+
+
+#: Tank (x, y, z) = 590 x 133 x 440 mm; the fish is centred in x, y and z.
+TANK = (0.590, 0.133, 0.440)
+
+
+def head_x(config: Config) -> float:
+    """x of the head (the clamp): the fish centred along the tank."""
+    return 0.5 * (TANK[0] - config.length)
+
+
+def body_height(config: Config, s):
+    """Planform height at distance ``s`` from the head (numpy)."""
+    c = config
+    s = np.asarray(s, dtype=float)
+    body = c.head_height + (c.peduncle_height - c.head_height) * s / c.peduncle_x
+    fin = c.peduncle_height + (c.fin_height - c.peduncle_height) * (s - c.peduncle_x) / (
+        c.length - c.peduncle_x)
+    return np.where(s <= c.peduncle_x, body, fin)
+
+
+def planform_area(config: Config) -> float:
+    c = config
+    return (0.5 * (c.head_height + c.peduncle_height) * c.peduncle_x
+            + 0.5 * (c.peduncle_height + c.fin_height) * (c.length - c.peduncle_x))
+
+
+def depth(config: Config) -> float:
+    """The depth 2D forces are multiplied by (m)."""
+    return config.depth_2d or planform_area(config) / config.length
+
+
+# ----------------------------------------------------------------- geometry
+#: Element size along the body at level 0 (m), and the far-field size of the tank.
+H_BODY_2D, H_FAR_2D = 2.0e-3, 40e-3
+H_BODY_3D, H_FAR_3D = 15.0e-3, 120e-3
+
+
+def _layers_2d(c: Config):
+    """The laminate's 2D layers as OCC faces named by material (x along body, y lateral)."""
+    from netgen.occ import MoveTo
+
+    x0, tc, tm = head_x(c), c.t_cfrp, c.t_mfc
+    tw = 0.5 * (c.t_weight - tc - 2 * tm)  # steel above and below the laminate
+    faces = []
+
+    def rect(name, xa, ya, lx, ly):
+        f = MoveTo(xa, ya).Rectangle(lx, ly).Face()
+        f.faces.name = name
+        faces.append(f)
+
+    rect("cfrp", x0, -tc / 2, c.length, tc)
+    rect("mfc_a", x0, tc / 2, c.mfc_length, tm)
+    rect("mfc_b", x0, -tc / 2 - tm, c.mfc_length, tm)
+    rect("steel", x0, tc / 2 + tm, c.weight_length, tw)
+    rect("steel", x0, -tc / 2 - tm - tw, c.weight_length, tw)
+    return faces
+
+
+def make_mesh_2d(c: Config):
+    """2D mesh: regions ``fluid``, ``cfrp``, ``mfc_a``, ``mfc_b``, ``steel``; boundaries
+    ``wall``, ``opening`` (behind the tail), ``interface`` (fish in the fluid) and
+    ``clamp`` (the head's front face)."""
+    from netgen.occ import Glue, MoveTo, X
+
+    s = 0.5**c.level
+    solid = Glue(_layers_2d(c))
+    solid.edges.name = "interface"
+    for e in solid.edges:  # the head's front face, through every layer
+        if abs(e.center.x - head_x(c)) < 1e-9:
+            e.name = "clamp"
+    hb = (c.body_h or H_BODY_2D) * s
+    for f in solid.faces:
+        f.maxh = hb
+    tank = MoveTo(0.0, -TANK[2] / 2).Rectangle(TANK[0], TANK[2]).Face()
+    tank.edges.name = "wall"
+    tank.edges.Max(X).name = "opening"
+    return _mesh_in_tank(c, solid, tank, (c.far_h or H_FAR_2D) * s, 2)
+
+
+def _mesh_in_tank(c: Config, solid, tank, far_h: float, dim: int):
+    """Mesh the fish (in the tank unless ``c.fluid`` is false), curved to ``c.order``."""
+    from netgen.meshing import MeshingParameters
+    from netgen.occ import Glue, OCCGeometry
+    from ngsolve import Mesh
+
+    shape = solid
+    if c.fluid:
+        fluid = tank - solid
+        (fluid.faces if dim == 2 else fluid.solids).name = "fluid"
+        shape = Glue([fluid, solid])
+    mp = MeshingParameters(maxh=far_h, grading=0.3)
+    mesh = Mesh(OCCGeometry(shape, dim=dim).GenerateMesh(mp))
+    mesh.Curve(c.order)
+    return mesh
+
+
+def _planform_face(c: Config, x_from: float, x_to: float, y_clip: float | None = None):
+    """The planform polygon (x, y) between x_from and x_to from the head, in z = 0."""
+    from netgen.occ import Face, Pnt, Segment, Wire
+
+    x0 = head_x(c)
+    xs = [x_from] + [s for s in (c.peduncle_x,) if x_from < s < x_to] + [x_to]
+    top = []
+    for s in xs:
+        h = float(body_height(c, s)) / 2
+        if y_clip is not None:
+            h = min(h, y_clip / 2)
+        top.append((x0 + s, h))
+    pts = top + [(xp, -yp) for xp, yp in reversed(top)]
+    segs = [Segment(Pnt(*pts[i], 0.0), Pnt(*pts[(i + 1) % len(pts)], 0.0))
+            for i in range(len(pts))]
+    return Face(Wire(segs))
+
+
+def make_mesh_3d(c: Config, prisms: bool | None = None):
+    """3D mesh: the layers as thin solids meshed with one prism layer each (Netgen's
+    close-surface identification), the tank with tetrahedra; names as in 2D, the
+    opening is the tank's top (y max)."""
+    from netgen.meshing import IdentificationType
+    from netgen.occ import Box, Glue, Pnt, Vec, Y, Z
+
+    if prisms is None:  # Netgen cannot close the tet mesh of the tank on the prisms' quads
+        prisms = not c.fluid
+    s = 0.5**c.level
+    tc, tm = c.t_cfrp, c.t_mfc
+    tw = 0.5 * (c.t_weight - tc - 2 * tm)
+    parts = []
+
+    def plate(face, name, z0, t):
+        body = face.Move(Vec(0, 0, z0)).Extrude(Vec(0, 0, t))
+        body.faces.name = "interface"
+        body.solids.name = name
+        if prisms:
+            body.faces.Max(Z).Identify(body.faces.Min(Z), name + "_thin",
+                                       IdentificationType.CLOSESURFACES)
+        parts.append(body)
+
+    # the CFRP plate in pieces so that every interface between layers matches face to face
+    xw, xm = c.weight_length, c.mfc_length
+    plate(_planform_face(c, 0.0, xw), "cfrp", -tc / 2, tc)
+    plate(_planform_face(c, xw, xm), "cfrp", -tc / 2, tc)
+    plate(_planform_face(c, xm, c.length), "cfrp", -tc / 2, tc)
+    for a, b in ((0.0, xw), (xw, xm)):
+        f = _planform_face(c, a, b, y_clip=c.mfc_height)
+        plate(f, "mfc_a", tc / 2, tm)
+        plate(f, "mfc_b", -tc / 2 - tm, tm)
+    fw = _planform_face(c, 0.0, xw, y_clip=c.mfc_height)
+    plate(fw, "steel", tc / 2 + tm, tw)
+    plate(fw, "steel", -tc / 2 - tm - tw, tw)
+    solid = Glue(parts)
+    x0 = head_x(c)
+    for f in solid.faces:
+        if abs(f.center.x - x0) < 1e-9:
+            f.name = "clamp"
+    hb = (c.body_h or H_BODY_3D) * s
+    for f in solid.faces:
+        f.maxh = hb
+    tank = Box(Pnt(0, -TANK[1] / 2, -TANK[2] / 2), Pnt(TANK[0], TANK[1] / 2, TANK[2] / 2))
+    tank.faces.name = "wall"
+    tank.faces.Max(Y).name = "opening"
+    return _mesh_in_tank(c, solid, tank, (c.far_h or H_FAR_3D) * s, 3)
+
+
+def make_mesh(config: Config):
+    return make_mesh_2d(config) if config.dim == 2 else make_mesh_3d(config)
+
+
+# ---------------------------------------------------------------- materials
+def materials(dim: int) -> dict:
+    """Region to material.  2D: plate in cylindrical bending (see the module docs)."""
+    from workbench.materials import OrthotropicSVK, StVenantKirchhoff
+
+    cfrp = StVenantKirchhoff.from_young(E_CFRP, NU_CFRP, RHO_CFRP)
+    steel = StVenantKirchhoff.from_young(E_STEEL, NU_STEEL, RHO_STEEL)
+    if dim == 2:
+        # (x, z) plane: fibre modulus of the plate (no strain along the height y); the
+        # thickness direction z takes the cross-fibre constants (transverse isotropy)
+        ex_plate = MFC_EX / (1 - MFC_NU_XY * mfc_nu_yx())
+        mfc = OrthotropicSVK.plane_stress(ex_plate, MFC_EY, MFC_NU_XY, MFC_G, RHO_MFC)
+    else:
+        mfc = OrthotropicSVK.from_engineering(
+            MFC_EX, MFC_EY, MFC_EY, MFC_NU_XY, MFC_NU_XY, MFC_NU_YZ, MFC_G, MFC_G,
+            MFC_EY / (2 * (1 + MFC_NU_YZ)), rho=RHO_MFC)
+    return {"cfrp": cfrp, "steel": steel, "mfc_a": mfc, "mfc_b": mfc}
+
+
+# ---------------------------------------------------------------- actuation
+def voltages(config: Config, t):
+    """(V_a, V_b) at time t: an NGSolve Parameter/CF gives CFs, a float gives floats."""
+    c = config
+    v_mid = 0.5 * (c.voltage_max + c.voltage_min)
+    v_amp = 0.5 * (c.voltage_max - c.voltage_min)
+    w = 2 * math.pi * c.frequency
+    t_ramp = c.ramp_cycles / c.frequency
+    if isinstance(t, (int, float)):
+        sn = math.sin(w * t)
+        wave = sn if c.waveform == "sine" else (1.0 if sn > 0 else -1.0 if sn < 0 else 0.0)
+        ramp = 1.0 if t >= t_ramp else 0.5 * (1 - math.cos(math.pi * t / t_ramp))
+    else:
+        from ngsolve import IfPos, cos, sin
+
+        sn = sin(w * t)
+        wave = sn if c.waveform == "sine" else IfPos(sn, 1.0, IfPos(-sn, -1.0, 0.0))
+        ramp = (IfPos(t - t_ramp, 1.0, 0.5 * (1 - cos(math.pi * t / t_ramp)))
+                if t_ramp > 0 else 1.0)
+    return ramp * (v_mid + v_amp * wave), ramp * (v_mid - v_amp * wave)
+
+
+def free_strain_per_volt(config: Config) -> tuple[float, float]:
+    """(eps_x, eps_y) per volt: d33 / W and d31 / W."""
+    d33, d31 = config.coefficients
+    return d33 / config.electrode_distance, d31 / config.electrode_distance
+
+
+def active_strains(config: Config) -> dict:
+    """Region to a function of time returning the active Green-Lagrange strain."""
+    from ngsolve import CoefficientFunction
+
+    ex, ey = free_strain_per_volt(config)
+    dim = config.dim
+
+    def plate(index):
+        def strain(t):
+            V = voltages(config, t)[index]
+            if dim == 2:  # cylindrical bending: the height cannot contract
+                return CoefficientFunction(((ex + mfc_nu_yx() * ey) * V, 0.0, 0.0, 0.0),
+                                           dims=(2, 2))
+            return CoefficientFunction((ex * V, 0.0, 0.0, 0.0, ey * V, 0.0, 0.0, 0.0, 0.0),
+                                       dims=(3, 3))
+        return strain
+
+    return {"mfc_a": plate(0), "mfc_b": plate(1)}
+
+
+# -------------------------------------------------------------------- build
+def build(config: Config):
+    """The mesh and the :class:`~workbench.problem.MonolithicProblem` of a run."""
+    from workbench.fluid import FluidModel
+    from workbench.newton import NewtonSettings
+    from workbench.problem import BoundaryConditions, MonolithicProblem
+    from workbench.solid import SolidModel
+
+    mesh = make_mesh(config)
+    solid = SolidModel(materials(config.dim), active_strain=active_strains(config))
+    fluid = None
+    if config.fluid:
+        fluid = FluidModel(rho=RHO_FLUID, nu=MU_FLUID / RHO_FLUID)
+        bcs = BoundaryConditions(velocity_dirichlet="wall|clamp",
+                                 displacement_dirichlet="wall|opening|clamp",
+                                 forces={"fish": "interface|clamp"})
+    else:
+        bcs = BoundaryConditions(velocity_dirichlet="clamp", displacement_dirichlet="clamp")
+    newton = NewtonSettings(rtol=config.newton_rtol,
+                            max_iterations=config.newton_max_iterations,
+                            reuse=config.newton_reuse)
+    problem = MonolithicProblem(mesh, order=config.order, fluid=fluid, solid=solid, bcs=bcs,
+                                newton=newton, extension=config.extension)
+    return mesh, problem
+
+
+def tail_point(config: Config) -> tuple[float, ...]:
+    x = head_x(config) + config.length
+    return (x, 0.0) if config.dim == 2 else (x, 0.0, 0.0)
+
+
+# ---------------------------------------------------------------------- run
+def headline(config: Config) -> tuple[str, ...]:
+    return ("thrust_mean", "tail_amplitude") if config.fluid else ("tail_amplitude",)
+
+
+def cycle_statistics(config: Config, series: dict) -> dict[str, float]:
+    """Means and amplitudes over the last ``average_cycles`` full drive cycles."""
+    from workbench.quantities import periodic_statistics
+
+    t = series["time"]
+    T = 1.0 / config.frequency
+    t1 = t[-1]
+    t0 = t1 - config.average_cycles * T
+    win = t >= t0 - 1e-9 * T
+
+    def mean(q):
+        return float(np.trapezoid(series[q][win], t[win]) / (t[win][-1] - t[win][0]))
+
+    z = series["tail_z"][win]
+    out = {"tail_amplitude": float(0.5 * (z.max() - z.min())),
+           "tail_mean": float(0.5 * (z.max() + z.min())),
+           "tail_frequency": periodic_statistics(t, series["tail_z"])["frequency"]}
+    if "thrust" in series:
+        th = series["thrust"][win]
+        out.update(thrust_mean=mean("thrust"),
+                   thrust_amplitude=float(0.5 * (th.max() - th.min())),
+                   lateral_force_mean=mean("force_lateral"))
+        if config.dim == 2:
+            out["thrust_mean_per_depth"] = out["thrust_mean"] / depth(config)
+            out["depth_2d"] = depth(config)
+    return out
+
+
+def run(config: Config, progress=None, out_dir=None):
+    """Run the fish; returns a :class:`workbench.result.Result`."""
+    from workbench.runner import Recorder, finish_run
+
+    mesh, problem = build(config)
+    rec = Recorder(scene="robotic_fish", params=as_dict(config), problem=problem,
+                   out_dir=out_dir, vtk=config.vtk, vtk_every=config.vtk_every)
+    tip = rec.point(tail_point(config))
+    lateral = 1 if config.dim == 2 else 2
+    scale = depth(config) if config.dim == 2 else 1.0
+
+    def record(step: int, t: float) -> None:
+        d = tip(problem.component("d"))
+        va, vb = voltages(config, t)
+        row = {"time": t, "voltage_a": va, "voltage_b": vb, "tail_z": d[lateral],
+               "tail_x": d[0]}
+        forces = problem.forces()
+        if "fish" in forces:
+            f = forces["fish"] * scale
+            row.update(thrust=-f[0], force_lateral=f[lateral])
+        rec.add(step, row)
+
+    return finish_run(rec, config, record, lambda s: cycle_statistics(config, s),
+                      progress=progress)
+
+
+SCENE = Scene(name="robotic_fish",
+              summary="MFC-driven soft robotic fish, head clamped in FC-3283 (Zhao et al. 2014)",
+              config=Config, run=run, headline=headline,
+              coarse={"dim": 2, "fluid": False, "order": 2, "frequency": 5.0,
+                      "cycles": 1.5, "average_cycles": 1, "ramp_cycles": 0.5,
+                      "body_h": 0.004})

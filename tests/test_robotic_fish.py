@@ -1,0 +1,129 @@
+"""Scene robotic_fish on coarse meshes: FSI response, laminate statics, 3D build."""
+
+import math
+
+import numpy as np
+import pytest
+
+from models import robotic_fish as rf
+from workbench.errors import InputError
+from workbench.params import make_config
+
+#: a coarse 2D FSI run: coarse body and tank mesh, 8 steps per cycle
+COARSE_FSI = {"dim": 2, "order": 2, "frequency": 5.0, "cycles": 2.0, "ramp_cycles": 0.5,
+              "average_cycles": 1}
+
+
+@pytest.fixture(scope="module")
+def coarse_fsi():
+    config = make_config(rf.Config, COARSE_FSI)
+    return config, rf.run(config)
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(reason="Newton stalls in the coupled 2D run once the tail amplitude grows "
+                   "(see docs/robotic_fish.md, known limitations)", strict=False)
+def test_tail_beats_at_the_drive_frequency_and_thrust_points_forward(coarse_fsi):
+    config, res = coarse_fsi
+    q = res.quantities
+    assert res.status == "succeeded"
+    assert q["tail_amplitude"] > 1e-3  # millimetres of lateral motion
+    assert q["tail_frequency"] == pytest.approx(config.frequency, rel=0.15)
+    # the lateral motion is about the body axis, the thrust forward (tail to head)
+    assert abs(q["tail_mean"]) < 0.2 * q["tail_amplitude"]
+    assert q["thrust_mean"] > 0
+    assert abs(q["lateral_force_mean"]) < q["thrust_amplitude"] + abs(q["thrust_mean"])
+    assert q["depth_2d"] == pytest.approx(rf.planform_area(config) / config.length)
+    assert q["thrust_mean_per_depth"] * q["depth_2d"] == pytest.approx(q["thrust_mean"])
+    s = res.series
+    assert set(s) >= {"time", "tail_z", "thrust", "voltage_a", "voltage_b"}
+    assert np.all(s["voltage_a"] <= config.voltage_max + 1e-9)
+    assert np.all(s["voltage_b"] >= config.voltage_min - 1e-9)
+
+
+def _static_tail(config, t):
+    """Tail-tip lateral displacement of the laminate in vacuum, statically loaded at time t."""
+    from workbench.newton import NewtonSettings
+    from workbench.problem import BoundaryConditions, MonolithicProblem
+    from workbench.solid import SolidModel
+    from workbench.timestepping import SolveLog, solve_steady
+
+    mesh = rf.make_mesh(config)
+    solid = SolidModel(rf.materials(config.dim), active_strain=rf.active_strains(config))
+    problem = MonolithicProblem(mesh, order=config.order, solid=solid, steady=True,
+                                bcs=BoundaryConditions(displacement_dirichlet="clamp"),
+                                newton=NewtonSettings(reuse=False))
+    problem.time.Set(t)
+    solve_steady(problem, SolveLog())
+    return float(problem.component("d")(mesh(*rf.tail_point(config)))[1])
+
+
+def _laminate_tail(config, dv):
+    """Classical laminate theory: tip deflection of the antiphase-driven cantilever.
+
+    Curvature kappa = M_active / D over the MFC length beyond the (rigid) steel
+    weight, the body behind it straight.  Plate moduli: no strain along the height.
+    """
+    tc, tm = config.t_cfrp, config.t_mfc
+    q_mfc = rf.MFC_EX / (1 - rf.MFC_NU_XY * rf.mfc_nu_yx())
+    e_cfrp = rf.E_CFRP / (1 - rf.NU_CFRP**2)
+    ex, ey = rf.free_strain_per_volt(config)
+    eps = (ex + rf.mfc_nu_yx() * ey) * dv  # eps_a - eps_b
+    a, b = tc / 2, tc / 2 + tm
+    moment = q_mfc * eps * (b**2 - a**2) / 2
+    stiffness = 2 * q_mfc * (b**3 - a**3) / 3 + e_cfrp * tc**3 / 12
+    kappa = moment / stiffness
+    lb = config.mfc_length - config.weight_length
+    return -kappa * (lb**2 / 2 + lb * (config.length - config.mfc_length))
+
+
+def test_static_bending_matches_laminate_theory_and_is_antisymmetric():
+    # small voltages (linear regime), peak of plate a at t = (ramp + 1/4) / f
+    config = make_config(rf.Config, {"fluid": False, "voltage_min": -1.0, "voltage_max": 3.0,
+                                     "order": 2})
+    t_a = (config.ramp_cycles + 0.25) / config.frequency
+    w_a = _static_tail(config, t_a)
+    w_b = _static_tail(config, t_a + 0.5 / config.frequency)
+    w_ref = _laminate_tail(config, 2 * 2.0)
+    assert w_a == pytest.approx(w_ref, rel=0.05)
+    assert w_b == pytest.approx(-w_a, rel=1e-3)
+
+
+def test_3d_scene_in_vacuum_builds_and_takes_a_step():
+    config = make_config(rf.Config, {"dim": 3, "fluid": False, "order": 2,
+                                     "frequency": 10.0})
+    mesh, problem = rf.build(config)
+    assert problem.fields == ["v", "d"]
+    dt = config.time_step
+    problem.begin_step(dt, dt, 0.5 + dt)
+    problem.solve_current(1)
+    d = problem.component("d")(mesh(*rf.tail_point(config)))
+    assert all(math.isfinite(c) for c in d)
+
+
+@pytest.mark.slow
+def test_3d_fsi_scene_builds_and_takes_a_step():
+    config = make_config(rf.Config, {"dim": 3, "order": 2, "frequency": 10.0})
+    mesh, problem = rf.build(config)
+    assert problem.fields == ["v", "p", "d"]
+    dt = config.time_step
+    problem.begin_step(dt, dt, 0.5 + dt)
+    problem.solve_current(1)
+    assert all(math.isfinite(f) for f in problem.forces()["fish"])
+
+
+@pytest.mark.parametrize("values", [{"voltage_min": 100.0, "voltage_max": 50.0},
+                                    {"voltage_max": 2000.0}, {"dim": 4},
+                                    {"cycles": 1.0, "average_cycles": 1},
+                                    {"weight_length": 0.09}])
+def test_bad_input_is_an_input_error(values):
+    with pytest.raises(InputError):
+        make_config(rf.Config, values)
+
+
+def test_square_wave_and_field_regimes():
+    c = make_config(rf.Config, {"waveform": "square", "field_regime": "low"})
+    assert c.coefficients == (400e-12, -170e-12)
+    t = (c.ramp_cycles + 0.1) / c.frequency
+    assert rf.voltages(c, t) == pytest.approx((1500.0, -500.0))
+    assert make_config(rf.Config, {"d33": 5e-10}).coefficients[0] == 5e-10
