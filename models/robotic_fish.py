@@ -109,7 +109,9 @@ class Config:
     ramp_cycles: float = param(1.0, "", "cycles over which the voltage is ramped in "
                                "smoothly, (1 - cos) / 2; 0 switches it on at once",
                                min=0.0, max=50.0)
-    steps_per_cycle: int = param(20, "", "time steps per drive cycle", min=4, max=10000)
+    steps_per_cycle: int = param(80, "", "time steps per drive cycle (80: fewer make the "
+                                 "thin laminate's Newton iterations balloon, 20 fail near "
+                                 "resonance)", min=4, max=10000)
     max_dt: float = param(5e-3, "s", "largest time step (bounds dt at low frequencies)",
                           min=0.0, min_exclusive=True, max=1.0)
     order: int = param(2, "", "polynomial order k of velocity and displacement (pressure "
@@ -154,9 +156,14 @@ class Config:
                                        max=1000)
     extension: str = param("harmonic_meshdep", "", "mesh extension operator in the fluid",
                            choices=("harmonic_meshdep", "harmonic"))
-    newton_reuse: bool = param(False, "", "reuse the factorised Jacobian across Newton "
-                               "iterations (off: the reuse policy stalls on this slender "
-                               "laminate, see docs/robotic_fish.md)")
+    newton_step_rtol: float = param(1e-8, "", "Newton tolerance of later time steps: "
+                                    "residual reduction from the extrapolated start (strict: "
+                                    "the actuation increment dominates the start residual of "
+                                    "this stiff laminate, and a loose tolerance leaves errors "
+                                    "the next step cannot recover from)",
+                                    min=0.0, min_exclusive=True, max=0.1)
+    newton_reuse: bool = param(True, "", "reuse the factorised Jacobian across Newton "
+                               "iterations and steps")
     vtk: bool = param(False, "", "write fields to VTK (.vtu + .pvd) in the output directory")
     vtk_every: int = param(10, "", "write VTK every n-th time step", min=1)
 
@@ -450,7 +457,7 @@ def build(config: Config):
                                  forces={"fish": "interface|clamp"})
     else:
         bcs = BoundaryConditions(velocity_dirichlet="clamp", displacement_dirichlet="clamp")
-    newton = NewtonSettings(rtol=config.newton_rtol,
+    newton = NewtonSettings(rtol=config.newton_rtol, step_rtol=config.newton_step_rtol,
                             max_iterations=config.newton_max_iterations,
                             reuse=config.newton_reuse)
     problem = MonolithicProblem(mesh, order=config.order, fluid=fluid, solid=solid, bcs=bcs,
