@@ -53,6 +53,7 @@ class Recorder:
         self.scene, self.params, self.problem = scene, params, problem
         self.out_dir = Path(out_dir) if out_dir is not None else None
         self.rows: dict[str, list[float]] = {}
+        self.solver: dict[str, list[int]] = {}
         self.vtk_every = vtk_every
         self._vtk = None
         if vtk:
@@ -72,7 +73,10 @@ class Recorder:
             self._vtk.Do(time=row.get("time", 0.0))
 
     def series(self) -> dict[str, np.ndarray]:
-        return {k: np.asarray(v) for k, v in self.rows.items()}
+        out = {k: np.asarray(v) for k, v in self.rows.items()}
+        n = len(next(iter(self.rows.values()), []))
+        out.update({k: np.asarray(v) for k, v in self.solver.items() if len(v) == n})
+        return out
 
     @staticmethod
     def periodic(series: dict[str, np.ndarray], names) -> dict[str, float]:
@@ -122,17 +126,23 @@ def finish_run(rec: Recorder, config, record: Callable[[int, float], None],
         return Result(scene=rec.scene, params=rec.params, quantities=q, series=series,
                       metadata=dict(meta), status=status, error=error)
 
+    def record_with_solver(step: int, t: float) -> None:
+        record(step, t)
+        # cumulative solver work, so its cost over the run can be read off the series
+        rec.solver.setdefault("newton_iterations_total", []).append(log.newton_iterations)
+        rec.solver.setdefault("factorizations_total", []).append(log.factorizations)
+
     try:
         if config.steady:
             solve_steady(problem, log)
             record(0, 0.0)
         else:
-            record(0, 0.0)
+            record_with_solver(0, 0.0)
             loop = TimeLoop(dt=config.time_step, t_end=config.t_end,
                             scheme=config.time_scheme, shift=config.theta_shift, log=log)
             meta.update(dt=loop.dt, t_end=loop.t_end, time_scheme=loop.scheme)
             t_loop = _time.perf_counter()
-            loop.run(problem, record, progress)
+            loop.run(problem, record_with_solver, progress)
             per_step = (_time.perf_counter() - t_loop) / max(log.steps, 1)
             irreducible = problem.newton.time_irreducible()
             meta.update(wall_per_step_s=per_step, irreducible_step_s=irreducible,
