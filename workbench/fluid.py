@@ -9,6 +9,11 @@ volume (Taylor-Hood velocity v, pressure p; tests w, q):
     sigma = -p I + rho nu (grad v F^{-1} + F^{-T} grad v^T).
 
 These functions return the integrands; the time discretisation combines them.
+
+A linear friction ``alpha J v . w`` (``FluidModel.friction``) models a flow
+between two close plates averaged over the gap (the shallow-channel or
+Hele-Shaw drag, alpha = 12 mu / d^2 for a gap d: :func:`shallow_channel_friction`).
+It is not assembled unless ``friction > 0``.
 """
 
 from __future__ import annotations
@@ -36,6 +41,10 @@ class FluidModel:
         Body force per unit mass (m/s^2): a constant vector, or a function of
         the time Parameter returning a vector CoefficientFunction (of the
         reference coordinates); ``None`` for none.
+    friction:
+        Linear friction coefficient alpha (kg/(m^3 s)): the momentum balance
+        gains ``alpha v`` per unit current volume (``alpha J v . w`` per
+        reference volume); 0 (the default) assembles nothing.
     """
 
     rho: float
@@ -43,6 +52,7 @@ class FluidModel:
     convection: bool = True
     region: str = "fluid"
     body_force: object = None
+    friction: float = 0.0
 
     @property
     def mu(self) -> float:
@@ -51,7 +61,8 @@ class FluidModel:
 
 
 def momentum(model: FluidModel, v, w, kin):
-    """Viscous and convective part of the momentum residual (no pressure, no time derivative).
+    """Viscous, convective and friction part of the momentum residual (no pressure, no
+    time derivative).
 
     ``kin`` holds J and F^{-1} of the mesh map at the same time level as
     ``v``.  This is the part the theta scheme weights.
@@ -62,7 +73,21 @@ def momentum(model: FluidModel, v, w, kin):
     out = J * model.mu * InnerProduct(gv + gv.trans, gw)
     if model.convection:
         out = out + model.rho * J * InnerProduct(gv * v, w)
+    if model.friction:
+        out = out + model.friction * J * InnerProduct(v, w)
     return out
+
+
+def shallow_channel_friction(mu: float, depth: float) -> float:
+    """alpha = 12 mu / d^2 (kg/(m^3 s)): the gap-averaged drag of a Poiseuille profile.
+
+    Between two no-slip plates a gap ``depth`` apart the parabolic profile's
+    wall shear, averaged over the gap, is 12 mu u / d^2 for the mean velocity
+    u.  A free uniform flow then decays as exp(-12 nu t / d^2).
+    """
+    if not depth > 0:
+        raise ValueError(f"the channel depth must be positive, got {depth}")
+    return 12.0 * mu / depth**2
 
 
 def pressure_term(p, w, JFinv):

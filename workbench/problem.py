@@ -300,6 +300,19 @@ class MonolithicProblem:
                         b.add(rs, -(th * so.body_force(mat, g(self.time), w)
                                     + (1 - th) * so.body_force(mat, g(self.time_old), w)))
 
+        self.pair_loads = None
+        if self.solid is not None and self.solid.pair_forces:
+            self.pair_loads = so.PairForceLoads(self.mesh, self.solid.pair_forces, self.dim)
+            if self.steady:
+                ws = w if self.has_v else zt
+                for region, f in self.pair_loads.loads(self.time, ws).items():
+                    b.add(region, -self.load * f)
+            else:
+                new = self.pair_loads.loads(self.time, w)
+                prev = self.pair_loads.loads(self.time_old, w)
+                for region, f in new.items():
+                    b.add(region, -(th * f + (1 - th) * prev[region]))
+
         self.a = a.into(BilinearForm(self.X), self.mesh)
         self.b = b.into(LinearForm(self.X), self.mesh)
         self.force_form = af.into(BilinearForm(self.X), self.mesh) if af.terms else None
@@ -443,7 +456,17 @@ class MonolithicProblem:
             self.d_mesh_old.Set(self._motion_old)
             self.d_mesh.Set(self._motion_new)
         self.set_dirichlet()
+        self.update_state_loads(old=True)
         self.b.Assemble()
+
+    def update_state_loads(self, old: bool = False) -> None:
+        """Set the loads that follow the deformation (pair-force directions) from the state.
+
+        ``old`` takes the old time level (the start of the step being solved).
+        Call before assembling ``b``; :meth:`begin_step` and steady solves do.
+        """
+        if self.pair_loads is not None:
+            self.pair_loads.update(self.component("d", old=old))
 
     def solve_current(self, step: int = 0):
         """Newton solve at the current time level; returns :class:`NewtonStats`.

@@ -4,6 +4,12 @@ Momentum: rho_s dv/dt . w + P(F) : grad w = rho_s g . w, kinematics
 dd/dt = v.  ``P`` is the first Piola-Kirchhoff stress of the region's
 material (:mod:`workbench.materials`), evaluated at the elastic strain when
 an active strain is given.
+
+Pair forces (:class:`PairForce`) pull two attachment regions of the solid
+towards each other -- muscles, tendons, cables that are not meshed.  Their
+direction follows the deformation: it is the line between the two regions'
+current centroids, taken from the state at the start of each time step
+(lagged by one step; steady solves take it from the state they start from).
 """
 
 from __future__ import annotations
@@ -11,6 +17,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
+import numpy as np
 from ngsolve import CoefficientFunction, Grad, InnerProduct
 
 from .kinematics import deformation_gradient
@@ -18,6 +25,27 @@ from .materials import first_piola
 
 #: An active strain as a function of a time CoefficientFunction (an NGSolve Parameter).
 ActiveStrain = Callable[[object], CoefficientFunction]
+
+
+@dataclass(frozen=True)
+class PairForce:
+    """Equal and opposite forces pulling two attachment regions of the solid together.
+
+    Each force is spread uniformly over its region's reference area (volume
+    in 3D) and points to the other region's current centroid.
+
+    Attributes
+    ----------
+    first, second:
+        Material names of the two attachment regions (both solid regions).
+    magnitude:
+        Function of the time Parameter returning a scalar CoefficientFunction:
+        the pull (N; N per unit depth in 2D), positive towards each other.
+    """
+
+    first: str
+    second: str
+    magnitude: Callable[[object], CoefficientFunction]
 
 
 @dataclass(frozen=True)
@@ -36,11 +64,14 @@ class SolidModel:
     active_strain:
         Region to a function of time returning the active Green-Lagrange
         strain (a dim x dim CoefficientFunction); regions not listed are passive.
+    pair_forces:
+        :class:`PairForce` loads between attachment regions.
     """
 
     materials: Mapping[str, object]
     body_force: tuple[float, ...] | Callable | None = None
     active_strain: Mapping[str, ActiveStrain] = field(default_factory=dict)
+    pair_forces: tuple[PairForce, ...] = ()
 
     @property
     def region(self) -> str:
@@ -65,3 +96,64 @@ def time_function(f) -> Callable | None:
         return f
     cf = f if isinstance(f, CoefficientFunction) else CoefficientFunction(tuple(f))
     return lambda t: cf
+
+
+class PairForceLoads:
+    """The loads of a solid's :class:`PairForce` list on one mesh, with their lagged directions.
+
+    Holds each pair's unit direction (first -> second) as Parameters, set
+    from the regions' current centroids by :meth:`update`.  :meth:`loads`
+    gives the region-wise load integrands ``f . w`` of one time level.
+    """
+
+    def __init__(self, mesh, pairs, dim: int):
+        from ngsolve import VOL, Integrate, Parameter, x, y, z
+
+        self.mesh, self.pairs, self.dim = mesh, tuple(pairs), dim
+        names = mesh.GetMaterials()
+        for pf in self.pairs:
+            for region in (pf.first, pf.second):
+                if region not in names:
+                    raise ValueError(f"pair-force region {region!r} is not a material of the "
+                                     f"mesh ({', '.join(names)})")
+        self._index = {n: i for i, n in enumerate(names)}
+        coords = (x, y, z)[:dim]
+        self.area = np.asarray(Integrate(CoefficientFunction(1.0), mesh, VOL, region_wise=True))
+        self.ref_centroid = np.array(
+            [np.asarray(Integrate(c, mesh, VOL, region_wise=True)) for c in coords]).T \
+            / self.area[:, None]
+        self.direction = [[Parameter(0.0) for _ in range(dim)] for _ in self.pairs]
+        self.update(None)
+
+    def centroids(self, d) -> np.ndarray:
+        """Current centroid of every material region (rows by material index)."""
+        if d is None:
+            return self.ref_centroid
+        from ngsolve import VOL, Integrate
+
+        mean_d = np.array([np.asarray(Integrate(d[i], self.mesh, VOL, region_wise=True))
+                           for i in range(self.dim)]).T / self.area[:, None]
+        return self.ref_centroid + mean_d
+
+    def update(self, d) -> None:
+        """Point every pair's direction along its regions' centroids for the displacement ``d``."""
+        c = self.centroids(d)
+        for pf, par in zip(self.pairs, self.direction, strict=True):
+            e = c[self._index[pf.second]] - c[self._index[pf.first]]
+            n = np.linalg.norm(e)
+            if not n > 0:
+                raise ValueError(f"pair force {pf.first}-{pf.second}: the regions' centroids "
+                                 "coincide")
+            for p, ei in zip(par, e / n, strict=True):
+                p.Set(float(ei))
+
+    def loads(self, t, w) -> dict[str, object]:
+        """Region to the load integrand ``f(t) . w`` (per reference area) at time ``t``."""
+        out: dict[str, object] = {}
+        for pf, par in zip(self.pairs, self.direction, strict=True):
+            e = CoefficientFunction(tuple(par))
+            mag = pf.magnitude(t)
+            for region, sign in ((pf.first, 1.0), (pf.second, -1.0)):
+                term = sign * mag / self.area[self._index[region]] * InnerProduct(e, w)
+                out[region] = out[region] + term if region in out else term
+        return out

@@ -62,6 +62,7 @@ def solve_steady(problem, log: SolveLog, max_splits: int = 4) -> None:
         saved.data = problem.gfu.vec
         problem.load.Set(target)
         problem.set_dirichlet()
+        problem.update_state_loads()
         problem.b.Assemble()
         try:
             stats = problem.solve_current()
