@@ -89,8 +89,28 @@ def turek_hron_cases() -> list[Case]:
     return cases
 
 
+def soft_eel_cases() -> list[Case]:
+    """The eel with very soft solids, sharp switches and a large time step (short runs)."""
+    base = {"order": 2, "cycles": 0.5, "steps_per_cycle": 40, "body_h": 0.005, "far_h": 0.04,
+            "tank_length": 0.7, "head_distance": 0.1, "discard_cycles": 0}
+    cases = [Case("eel_calibrated", "soft_eel", base,
+                  "the eel at its calibrated modulus, half a cycle", watch_energy=True)]
+    for E in (1e4, 1e3):  # the paper's 10 kPa and ten times softer: far below the calibration
+        cases.append(Case(f"eel_soft_E{E:g}", "soft_eel", {**base, "youngs_modulus": E},
+                          f"the 40 N muscles on a {E:g} Pa backbone (contraction far beyond "
+                          "10%)", watch_energy=True))
+    cases.append(Case("eel_sharp_switch", "soft_eel", {**base, "rise_fraction": 0.0},
+                      "sharp square-wave muscle switches", watch_energy=True))
+    cases.append(Case("eel_dt_large", "soft_eel", {**base, "steps_per_cycle": 8},
+                      "eight time steps per activation cycle", watch_energy=True))
+    cases.append(Case("rejected_eel_vacuum_self_propelled", "soft_eel",
+                      {"mode": "self_propelled", "fluid": False},
+                      "self-propulsion without water"))
+    return cases
+
+
 #: The catalogue of each scene (a scene module adds its cases here when it lands).
-CATALOGUES = {"turek_hron": turek_hron_cases}
+CATALOGUES = {"turek_hron": turek_hron_cases, "soft_eel": soft_eel_cases}
 
 
 def catalogue() -> list[Case]:

@@ -1,0 +1,674 @@
+"""Scene ``soft_eel``: the six-segment pneumatic soft eel of Sayahkarajy & Witte (2024), 2D.
+
+The robot in the horizontal plane of a shallow water channel, in the robot's
+frame: the water enters at the inlet in front of the head with the swimming
+speed and leaves through the developed-flow outlet behind the tail.
+
+Axes (SI units): x along the channel (inlet at x = 0, head towards the inlet,
+tail downstream), y lateral (the channel's width, centreline y = 0).
+
+Robot (one soft solid, plane strain, density of water): a backbone of
+thickness ``backbone_thickness`` from the head connector A1 through A7 (six
+segments of ``segment_length``) and on into the inactive tail of
+``tail_length``; at every connector point Ai a connector bar across the
+backbone reaching ``connector_half_width`` to either side (*assumption*: bars
+``connector_width`` long in x, ``connector_stiffness`` times stiffer than the
+backbone, standing in for the rigid connectors).  The outer
+``attachment_length`` of each bar end is the attachment region Li (left,
++y) or Ri (right, -y) of the muscles.  The head connector's front face is
+clamped: that suppresses the robot's rigid-body motion.
+
+Muscles: on each side of each segment i a McKibben muscle between the
+attachment regions of Ai and Ai+1, a :class:`workbench.solid.PairForce` of
+``muscle_force`` / ``body_height`` (N per metre of depth: the 2D robot spans
+``body_height``, *assumption*) along the current line between the two
+regions, switched by a square wave: the left muscle of segment i is active
+while sin(2 pi (f t - (i - 1)/6)) > 0, the right one while it is < 0 (a wave
+travelling head to tail, T/6 per segment, sides in antiphase).
+
+Elastic modulus: ``youngs_modulus = 0`` (default) calibrates it as the paper
+did: a static, linear-elastic solve of the robot alone (head clamped) under
+one muscle's force gives the modulus at which the muscle stops at the
+contraction ``contraction`` (0.1) of its nominal length
+(1 + ``nominal_contraction``/2) |AiAi+1| (:func:`calibrate_modulus`).  The
+result depends on the geometry (lever arm, thickness, connectors), so it is
+recomputed for every geometry rather than copied (the paper's 10 kPa belongs
+to its own, undrawn, geometry and force units).
+
+Fluid: water, Navier-Stokes in the plane with the shallow-channel drag
+-12 mu u / d^2 (``shallow_channel``, depth ``water_depth``; the core's
+:func:`workbench.fluid.shallow_channel_friction`).  Inlet: the developed
+profile of that channel, u(y) = U (1 - cosh(y/delta) / cosh(W/(2 delta)))
+normalised to the swimming speed U on the centreline, delta = d / sqrt(12)
+(the gap-averaged channel's wall layer; smooth at the no-slip walls);
+outlet: do-nothing (developed flow); side walls: no slip.
+
+Modes (``mode``):
+
+* ``imposed``: the swimming speed ``swim_speed`` (default 28 mm/s) is
+  imposed (ramped in over ``ramp_cycles``).
+* ``self_propelled``: the swimming speed is the unknown that makes the mean
+  axial force on the robot vanish.  One continuous run: the first cycle at
+  ``swim_speed``, then after every full cycle the speed is updated by a
+  secant step on (speed, cycle-mean axial force) of the last two cycles
+  (the first step: ``speed_step`` in the direction of the net force),
+  blended in over the first quarter of the next cycle and limited to
+  ``speed_step`` per cycle.  The cost is that of one imposed run of the same
+  length; the result is the speed of the last cycle, with the force it left
+  (``mean_axial_force``) and the last update (``swim_speed_change``) as
+  the measures of convergence.
+
+Quantities: ``swim_speed`` (m/s, imposed or found; positive = head first),
+``mean_axial_force`` (N, the fluid force on the robot in the swimming
+direction -x, i.e. thrust minus drag, over the last ``average_cycles``;
+times ``body_height``) and ``mean_axial_force_per_depth`` (N/m),
+``tail_amplitude`` (m, half the peak-to-peak lateral tail-tip
+displacement over the last ``average_cycles``), ``wavelength_ratio`` and
+``wavelength_ratio_with_tail`` (the travelling wave's wavelength over the
+body length A1 ... A7, resp. over body plus tail, from the markers' phases
+of the modal reconstruction, :func:`wave_quantities`), ``youngs_modulus``
+(Pa, calibrated or given), ``swim_speed_change``.
+
+Series: ``time``, ``y_A1`` ... ``y_A7``, ``y_tail`` (lateral displacement of
+the markers, m), ``x_tail``, ``axial_force`` (N per metre depth, +x),
+``lateral_force``, ``swim_speed``, ``act_L1`` ... ``act_R6`` (the
+activations), and ``vlat_00`` ... (lateral velocity at the midline sample
+points :func:`midline_points`, the snapshots of the modal decomposition).
+:func:`markers_at` resamples the markers at ``sample_rate`` (200 Hz, the
+motion capture's rate).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from workbench.errors import InputError
+from workbench.params import as_dict, param
+from workbench.scene import Scene
+
+SEGMENTS = 6
+RHO_WATER, MU_WATER = 1000.0, 1.0e-3
+MODES = ("imposed", "self_propelled")
+
+
+@dataclass(frozen=True)
+class Config:
+    """Parameters of a soft-eel run (SI units)."""
+
+    mode: str = param("imposed", "", "imposed swimming speed, or self-propelled (the speed "
+                      "that makes the mean axial force vanish)", choices=MODES)
+    swim_speed: float = param(0.028, "m/s", "swimming speed (imposed), start value of the "
+                              "self-propelled iteration; positive = head first",
+                              min=-0.5, max=0.5)
+    frequency: float = param(0.9, "Hz", "activation frequency f = 1/T", min=0.05, max=10.0)
+    rise_fraction: float = param(0.05, "", "each muscle switch is smoothed over this "
+                                 "fraction of the period, (1 - cos) / 2; 0 is the sharp "
+                                 "square wave (assumption: the paper gives no rise time; a "
+                                 "pneumatic muscle needs one)", min=0.0, max=0.25)
+    cycles: float = param(11.0, "", "activation cycles simulated", min=0.1, max=100.0)
+    discard_cycles: float = param(5.0, "", "first cycles left out of the modal decomposition "
+                                  "(clipped to cycles - 1)", min=0.0, max=99.0)
+    average_cycles: int = param(1, "", "last full cycles the mean axial force and the tail "
+                                "amplitude are taken over (the whole run if shorter)", min=1,
+                                max=50)
+    steps_per_cycle: int = param(60, "", "time steps per activation cycle", min=8, max=5000)
+    ramp_cycles: float = param(0.5, "", "cycles over which the inflow and the muscle forces "
+                               "are ramped in, (1 - cos) / 2; 0 switches them on at once",
+                               min=0.0, max=20.0)
+    speed_step: float = param(0.02, "m/s", "self-propelled: the first speed change and the "
+                              "largest change per cycle", min=1e-4, max=0.5)
+    water_depth: float = param(0.06, "m", "water depth d of the shallow-channel term",
+                               min=1e-3, max=10.0)
+    shallow_channel: bool = param(True, "", "add the shallow-channel drag -12 mu u / d^2")
+    fluid: bool = param(True, "", "false: the robot in vacuum (no fluid is assembled)")
+    muscle_force: float = param(40.0, "N", "pull of an active muscle", min=0.0, max=1e4)
+    body_height: float = param(0.06, "m", "height of the robot the 2D model stands for: the "
+                               "muscle force per metre depth is muscle_force / body_height "
+                               "and the reported force is per-depth times body_height "
+                               "(assumption)", min=1e-3, max=1.0)
+    contraction: float = param(0.1, "", "muscle contraction lambda the modulus is calibrated "
+                               "to", min=1e-3, max=0.5)
+    nominal_contraction: float = param(0.2, "", "lambda_n of the actuator nominal length "
+                                       "(1 + lambda_n / 2) |AiAi+1|", min=0.0, max=1.0)
+    youngs_modulus: float = param(0.0, "Pa", "Young's modulus of the backbone and tail; 0 "
+                                  "calibrates it to the contraction", min=0.0, max=1e10)
+    poisson_ratio: float = param(0.45, "", "Poisson's ratio (plane strain)", min=0.0,
+                                 max=0.499)
+    connector_stiffness: float = param(10.0, "", "connector modulus over the backbone's "
+                                       "(assumption: stands in for the rigid connectors)",
+                                       min=1.0, max=1e4)
+    segment_length: float = param(0.06, "m", "|AiAi+1| (assumption)", min=0.01, max=0.5)
+    tail_length: float = param(0.10, "m", "tail behind A7 (assumption)", min=0.0, max=0.5)
+    connector_half_width: float = param(0.015, "m", "lateral reach of the connectors, Ai to "
+                                        "Li (assumption)", min=0.003, max=0.05)
+    connector_width: float = param(0.006, "m", "connector bar length along the body "
+                                   "(assumption)", min=0.001, max=0.03)
+    attachment_length: float = param(0.003, "m", "outer part of each connector bar the "
+                                     "muscle force is spread over", min=5e-4, max=0.02)
+    backbone_thickness: float = param(0.01, "m", "backbone thickness (the FE model's 10 mm)",
+                                      min=1e-3, max=0.03)
+    tank_length: float = param(1.0, "m", "channel length", min=0.2, max=10.0)
+    tank_width: float = param(0.2, "m", "channel width W", min=0.05, max=2.0)
+    head_distance: float = param(0.25, "m", "inlet to head (assumption)", min=0.02, max=5.0)
+    order: int = param(2, "", "polynomial order k of velocity and displacement (pressure "
+                       "k-1); the geometry is curved to the same order", min=2, max=5)
+    level: int = param(0, "", "mesh refinement level: each level halves the element sizes",
+                       min=0, max=3)
+    body_h: float = param(0.003, "m", "element size in the robot at level 0", min=2e-4,
+                          max=0.05)
+    far_h: float = param(0.025, "m", "largest element size in the channel at level 0",
+                         min=1e-3, max=0.2)
+    sample_rate: float = param(200.0, "Hz", "marker sampling rate of the decomposition "
+                               "(the motion capture's)", min=1.0, max=1e5)
+    time_scheme: str = param("shifted_crank_nicolson", "", "time discretisation",
+                             choices=("implicit_euler", "crank_nicolson",
+                                      "shifted_crank_nicolson"))
+    theta_shift: float = param(1.0, "1/s", "c of the shifted Crank-Nicolson scheme, "
+                               "theta = 1/2 + c dt", min=0.0)
+    newton_rtol: float = param(1e-8, "", "Newton tolerance of first steps: residual "
+                               "reduction", min=0.0, min_exclusive=True, max=1e-2)
+    newton_step_rtol: float = param(1e-4, "", "Newton tolerance of later steps (from the "
+                                    "extrapolated start)", min=0.0, min_exclusive=True,
+                                    max=0.1)
+    newton_max_iterations: int = param(25, "", "Newton iteration limit per solve", min=1,
+                                       max=1000)
+    extension: str = param("harmonic_meshdep", "", "mesh extension operator in the fluid",
+                           choices=("harmonic_meshdep", "harmonic"))
+    vtk: bool = param(False, "", "write fields to VTK (.vtu + .pvd) in the output directory")
+    vtk_every: int = param(10, "", "write VTK every n-th time step", min=1)
+
+    steady = False
+
+    @property
+    def period(self) -> float:
+        return 1.0 / self.frequency
+
+    @property
+    def time_step(self) -> float:
+        return self.period / self.steps_per_cycle
+
+    @property
+    def t_end(self) -> float:
+        return self.cycles * self.period
+
+    @property
+    def body_length(self) -> float:
+        """|A1 A7| (m)."""
+        return SEGMENTS * self.segment_length
+
+    def check(self) -> None:
+        """Cross-parameter checks."""
+        if self.mode == "self_propelled" and not self.fluid:
+            raise InputError("mode", self.mode, "imposed when fluid is false")
+        if not (self.cycles * self.steps_per_cycle) == int(self.cycles * self.steps_per_cycle):
+            raise InputError("cycles", self.cycles, "a whole number of time steps "
+                             "(cycles * steps_per_cycle an integer)")
+        if self.attachment_length >= self.connector_half_width - self.backbone_thickness / 2:
+            raise InputError("attachment_length", self.attachment_length,
+                             "shorter than the connector's reach beyond the backbone, "
+                             f"{self.connector_half_width - self.backbone_thickness / 2}")
+        if self.connector_width >= self.segment_length / 2:
+            raise InputError("connector_width", self.connector_width,
+                             f"below half the segment length, {self.segment_length / 2}")
+        if self.fluid:
+            if 2 * self.connector_half_width > 0.6 * self.tank_width:
+                raise InputError("tank_width", self.tank_width,
+                                 "wider than the robot with room to bend, "
+                                 f"{2 * self.connector_half_width / 0.6:.4g}")
+            tail_end = self.head_distance + self.body_length + self.tail_length
+            if tail_end > self.tank_length - 0.05:
+                raise InputError("tank_length", self.tank_length,
+                                 f"longer than the robot's tail end + 0.05 m, {tail_end + 0.05}")
+
+
+# ----------------------------------------------------------------- geometry
+def connector_x(c: Config) -> np.ndarray:
+    """x of A1 ... A7."""
+    x_head = c.head_distance if c.fluid else 0.0
+    return x_head + c.segment_length * np.arange(SEGMENTS + 1)
+
+
+def marker_points(c: Config) -> dict[str, tuple[float, float]]:
+    """Reference positions of the markers A1 ... A7 and the tail tip (midline, y = 0)."""
+    xs = connector_x(c)
+    out = {f"A{i + 1}": (float(xi), 0.0) for i, xi in enumerate(xs)}
+    out["tail"] = (float(xs[-1] + c.tail_length) - 1e-4, 0.0)  # 0.1 mm inside the round end
+    return out
+
+
+def midline_points(c: Config, spacing: float = 0.01) -> np.ndarray:
+    """Sample points of the lateral velocity field along the midline, head to tail tip."""
+    x0 = connector_x(c)[0]
+    x1 = x0 + c.body_length + c.tail_length
+    n = max(2, int(round((x1 - x0) / spacing)) + 1)
+    return np.linspace(x0, x1 - 1e-4, n)  # the last 0.1 mm inside the round end
+
+
+def attachment(side: str, i: int) -> str:
+    """Material name of the attachment region of connector Ai (i = 1..7), side 'L' or 'R'."""
+    return f"attach_{side}{i}"
+
+
+def make_mesh(c: Config):
+    """Regions ``fluid`` (unless in vacuum), ``backbone`` (with the tail), ``connector``,
+    ``attach_L1`` ... ``attach_R7``; boundaries ``inlet``, ``outlet``, ``wall``,
+    ``interface`` (robot in the water) and ``clamp`` (the head connector's front face)."""
+    from netgen.meshing import MeshingParameters
+    from netgen.occ import Circle, Glue, MoveTo, OCCGeometry, X
+    from ngsolve import Mesh
+
+    s = 0.5**c.level
+    xs = connector_x(c)
+    wc, hc, a, tb = c.connector_width, c.connector_half_width, c.attachment_length, \
+        c.backbone_thickness
+    x_front = xs[0] - wc / 2  # the head connector's front, flat: the clamp
+
+    def rect(x0, y0, lx, ly):
+        return MoveTo(x0, y0).Rectangle(lx, ly).Face()
+
+    r = wc / 2  # the bars and the tail end in half circles: no sharp corner moves in the fluid
+
+    def stadium(xc):
+        bar = rect(xc - r, -hc + r, wc, 2 * (hc - r))
+        return bar + Circle((xc, hc - r), r).Face() + Circle((xc, -hc + r), r).Face()
+
+    # the head connector stays a rectangle: its flat front is the clamp
+    bars = [rect(xs[0] - r, -hc, wc, 2 * hc)] + [stadium(xi) for xi in xs[1:]]
+    parts = []
+    for i, (xi, bar) in enumerate(zip(xs, bars, strict=True), start=1):
+        tips = []
+        for side, y0 in (("L", hc - a), ("R", -hc - 1e-3)):
+            tip = bar * rect(xi - wc, y0, 2 * wc, a + 1e-3)
+            tip.faces.name = attachment(side, i)
+            tips.append(tip)
+        core = bar - tips[0] - tips[1]
+        core.faces.name = "connector"
+        parts += [core] + tips
+    x_tip = xs[-1] + c.tail_length
+    spine = rect(x_front, -tb / 2, x_tip - tb / 2 - x_front, tb) \
+        + Circle((x_tip - tb / 2, 0.0), tb / 2).Face()
+    for bar in bars:
+        spine = spine - bar
+    spine.faces.name = "backbone"
+    parts.append(spine)
+    robot = Glue(parts)
+    robot.edges.name = "interface"
+    for e in robot.edges:
+        if abs(e.center.x - x_front) < 1e-9:
+            e.name = "clamp"
+    for f in robot.faces:
+        f.maxh = c.body_h * s
+    shape = robot
+    if c.fluid:
+        W = c.tank_width
+        tank = MoveTo(0.0, -W / 2).Rectangle(c.tank_length, W).Face()
+        tank.edges.name = "wall"
+        tank.edges.Min(X).name = "inlet"
+        tank.edges.Max(X).name = "outlet"
+        water = tank - robot
+        water.faces.name = "fluid"
+        shape = Glue([water, robot])
+    mp = MeshingParameters(maxh=c.far_h * s, grading=0.3)
+    mesh = Mesh(OCCGeometry(shape, dim=2).GenerateMesh(mp))
+    mesh.Curve(c.order)
+    return mesh
+
+
+# ------------------------------------------------------------------ actuation
+def activation(segment: int, side: str, t, frequency: float, rise_fraction: float = 0.0):
+    """Activation in [0, 1] of a muscle at time(s) ``t``: segment 1..6 (head first), side L/R.
+
+    With s = sin(2 pi (f t - (i - 1)/6)) the left muscle is on while s > 0,
+    the right one while s < 0 (the square wave).  ``rise_fraction`` r > 0
+    smooths each switch: the muscle rises over the first r of its half
+    period and falls over the last r, as (1 - cos(pi x)) / 2 of
+    x = min(1, |s| / sin(2 pi r)).  Sharp switches (r = 0) are off exactly at
+    a switching instant, so a time level on it is unambiguous.
+    """
+    s = np.sin(2 * np.pi * (frequency * np.asarray(t, dtype=float) - (segment - 1) / SEGMENTS))
+    s = s if side == "L" else -s
+    if rise_fraction <= 0:
+        return np.where(s > _SWITCH_TOL, 1.0, 0.0)
+    x = np.clip(s / math.sin(2 * math.pi * rise_fraction), 0.0, 1.0)
+    return 0.5 * (1 - np.cos(np.pi * x))
+
+
+_SWITCH_TOL = 1e-9
+
+
+def _activation_cf(segment: int, side: str, frequency: float, rise_fraction: float = 0.0):
+    from ngsolve import IfPos, cos, sin
+
+    sign = 1.0 if side == "L" else -1.0
+
+    def cf(t):
+        s = sign * sin(2 * math.pi * (frequency * t - (segment - 1) / SEGMENTS))
+        if rise_fraction <= 0:
+            return IfPos(s - _SWITCH_TOL, 1.0, 0.0)
+        q = s / math.sin(2 * math.pi * rise_fraction)
+        x = IfPos(q - 1.0, 1.0, IfPos(q, q, 0.0))
+        return 0.5 * (1 - cos(math.pi * x))
+
+    return cf
+
+
+def muscles(c: Config, force_per_depth: float):
+    """The twelve muscles as :class:`~workbench.solid.PairForce` (segment i, side L/R)."""
+    from ngsolve import IfPos, cos
+
+    from workbench.solid import PairForce
+
+    ramp_t = c.ramp_cycles * c.period
+
+    def ramp(t):
+        if ramp_t <= 0:
+            return 1.0
+        return IfPos(ramp_t - t, 0.5 * (1 - cos(math.pi * t / ramp_t)), 1.0)
+
+    out = []
+    for i in range(1, SEGMENTS + 1):
+        for side in ("L", "R"):
+            act = _activation_cf(i, side, c.frequency, c.rise_fraction)
+            out.append(PairForce(attachment(side, i), attachment(side, i + 1),
+                                 lambda t, act=act: force_per_depth * ramp(t) * act(t)))
+    return out
+
+
+def _materials(c: Config, E: float) -> dict:
+    from workbench.materials import StVenantKirchhoff
+
+    back = StVenantKirchhoff.from_young(E, c.poisson_ratio, RHO_WATER)
+    bar = StVenantKirchhoff.from_young(E * c.connector_stiffness, c.poisson_ratio, RHO_WATER)
+    out = {"backbone": back, "connector": bar}
+    for i in range(1, SEGMENTS + 2):
+        for side in ("L", "R"):
+            out[attachment(side, i)] = bar
+    return out
+
+
+_GEOMETRY = ("segment_length", "tail_length", "connector_half_width", "connector_width",
+             "attachment_length", "backbone_thickness", "poisson_ratio", "connector_stiffness",
+             "muscle_force", "body_height", "contraction", "nominal_contraction", "order",
+             "level", "body_h")
+
+
+def calibrate_modulus(c: Config) -> float:
+    """Young's modulus (Pa) at which one active muscle stops at the contraction lambda.
+
+    A static, linear-elastic solve of the robot alone (head clamped) under
+    the force pair of segment 1's left muscle, with E = 1 Pa, gives the
+    shortening of the line between the two attachment centroids; linear
+    elasticity scales it by 1/E, so E = shortening_1Pa / (lambda L_n),
+    L_n = (1 + lambda_n / 2) |A1A2| the actuator's nominal length.  Every
+    segment gives the same value: the force pair is self-equilibrated, so
+    it strains only its own segment.
+    """
+    key = tuple(getattr(c, k) for k in _GEOMETRY)
+    return _calibrate(key)
+
+
+@functools.lru_cache(maxsize=32)
+def _calibrate(key) -> float:
+    import dataclasses
+
+    from ngsolve import BilinearForm, GridFunction, LinearForm, Parameter, VectorH1, dx
+
+    from workbench.linalg import direct_solver
+    from workbench.solid import PairForceLoads, stress_power
+
+    c = dataclasses.replace(Config(), **dict(zip(_GEOMETRY, key, strict=True)), fluid=False)
+    mesh = make_mesh(c)
+    V = VectorH1(mesh, order=c.order, dirichlet="clamp")
+    u, w = V.TnT()
+    k = BilinearForm(V)
+    for region, mat in _materials(c, 1.0).items():
+        k += stress_power(mat, u, w) * dx(definedon=mesh.Materials(region))
+    gf = GridFunction(V)
+    k.AssembleLinearization(gf.vec)  # the tangent at d = 0: linear elasticity
+    pair = muscles(dataclasses.replace(c, ramp_cycles=0.0),
+                   c.muscle_force / c.body_height)[0]  # segment 1, left
+    loads = PairForceLoads(mesh, [pair], 2)
+    f = LinearForm(V)
+    t = Parameter(0.25 / c.frequency)  # a quarter period: segment 1's left muscle is on
+    for region, term in loads.loads(t, w).items():
+        f += term * dx(definedon=mesh.Materials(region))
+    f.Assemble()
+    gf.vec.data = k.mat.Inverse(V.FreeDofs(), inverse=direct_solver()) * f.vec
+    c0 = loads.centroids(None)
+    c1 = loads.centroids(gf)
+    idx = {n: i for i, n in enumerate(mesh.GetMaterials())}
+    a, b = idx[pair.first], idx[pair.second]
+    e = (c0[b] - c0[a]) / np.linalg.norm(c0[b] - c0[a])
+    shortening = -float(np.dot((c1[b] - c0[b]) - (c1[a] - c0[a]), e))  # linear: along e
+    nominal = (1 + 0.5 * c.nominal_contraction) * c.segment_length
+    return float(shortening / (c.contraction * nominal))
+
+
+def modulus(c: Config) -> float:
+    """The backbone's Young's modulus of a run: given, or calibrated."""
+    return c.youngs_modulus if c.youngs_modulus > 0 else calibrate_modulus(c)
+
+
+# -------------------------------------------------------------------- build
+def inflow_profile(c: Config):
+    """Developed profile of the gap-averaged channel, 1 on the centreline, 0 at the walls."""
+    from ngsolve import cosh, y
+
+    delta = c.water_depth / math.sqrt(12.0)
+    half = c.tank_width / (2 * delta)
+    ch = math.cosh(min(half, 700.0))
+    return (1 - cosh(y / delta) / ch) / (1 - 1 / ch)
+
+
+def build(c: Config, speed=None):
+    """Mesh and :class:`~workbench.problem.MonolithicProblem`; ``speed`` an NGSolve
+    Parameter holding the inflow's centreline speed (set by the run)."""
+    from ngsolve import CoefficientFunction
+
+    from workbench.fluid import FluidModel, shallow_channel_friction
+    from workbench.newton import NewtonSettings
+    from workbench.problem import BoundaryConditions, MonolithicProblem
+    from workbench.solid import SolidModel
+
+    E = modulus(c)
+    mesh = make_mesh(c)
+    solid = SolidModel(_materials(c, E), pair_forces=tuple(muscles(c, c.muscle_force
+                                                                    / c.body_height)))
+    fluid = None
+    if c.fluid:
+        alpha = shallow_channel_friction(MU_WATER, c.water_depth) if c.shallow_channel else 0.0
+        fluid = FluidModel(rho=RHO_WATER, nu=MU_WATER / RHO_WATER, friction=alpha)
+        profile = inflow_profile(c)
+        bcs = BoundaryConditions(
+            velocity_dirichlet="inlet|wall|clamp",
+            displacement_dirichlet="inlet|wall|outlet|clamp",
+            velocity={"inlet": lambda t: CoefficientFunction((speed * profile, 0.0))},
+            forces={"robot": "interface|clamp"})
+    else:
+        bcs = BoundaryConditions(velocity_dirichlet="clamp", displacement_dirichlet="clamp")
+    newton = NewtonSettings(rtol=c.newton_rtol, step_rtol=c.newton_step_rtol,
+                            max_iterations=c.newton_max_iterations)
+    problem = MonolithicProblem(mesh, order=c.order, fluid=fluid, solid=solid, bcs=bcs,
+                                extension=c.extension, newton=newton)
+    return mesh, problem, E
+
+
+# ---------------------------------------------------------- swimming speed
+class SpeedControl:
+    """The inflow speed over time: imposed with a ramp, or the self-propelled secant.
+
+    ``at(t)`` is the speed at time t; ``end_cycle(mean_force)`` is told the
+    cycle-mean axial force (+ forward) of the cycle just completed and sets
+    the next cycle's speed.
+    """
+
+    def __init__(self, c: Config):
+        self.c = c
+        self.history: list[tuple[float, float]] = []  # (speed, mean forward force) per cycle
+        self.start = self.target = c.swim_speed
+        self.t_cycle = 0.0
+        self.last_change = 0.0
+
+    def at(self, t: float) -> float:
+        c = self.c
+        T = c.period
+        if c.mode == "imposed" or t < T:
+            ramp_t = c.ramp_cycles * T
+            r = 1.0 if ramp_t <= 0 or t >= ramp_t else 0.5 * (1 - math.cos(math.pi * t / ramp_t))
+            return c.swim_speed * r
+        s = min(1.0, (t - self.t_cycle) / (0.25 * T))  # blend into the new speed
+        blend = 0.5 * (1 - math.cos(math.pi * s))
+        return self.start + (self.target - self.start) * blend
+
+    def end_cycle(self, t: float, mean_forward_force: float) -> None:
+        c = self.c
+        if c.mode != "self_propelled":
+            return
+        self.history.append((self.target, mean_forward_force))
+        U, F = self.history[-1]
+        if len(self.history) == 1 or abs(F - self.history[-2][1]) < 1e-300:
+            new = U + math.copysign(c.speed_step, F)  # net thrust: faster
+        else:
+            U0, F0 = self.history[-2]
+            new = U - F * (U - U0) / (F - F0)
+            if not math.isfinite(new):
+                new = U + math.copysign(c.speed_step, F)
+        new = U + max(-c.speed_step, min(c.speed_step, new - U))
+        self.start, self.target, self.t_cycle = U, new, t
+        self.last_change = new - U
+
+
+# ---------------------------------------------------------------------- run
+def headline(c: Config) -> tuple[str, ...]:
+    """The headline quantity keys."""
+    return ("swim_speed", "mean_axial_force", "tail_amplitude", "wavelength_ratio",
+            "wavelength_ratio_with_tail")
+
+
+MARKERS = tuple(f"A{i}" for i in range(1, SEGMENTS + 2)) + ("tail",)
+
+
+def markers_at(series: dict, c: Config, t_from: float = 0.0):
+    """(times, Y, V): the markers' lateral displacements Y (markers x samples) and the midline
+    lateral velocities V (points x samples) resampled at ``c.sample_rate`` from ``t_from``."""
+    t = np.asarray(series["time"])
+    ts = np.arange(t_from, t[-1] + 1e-12, 1.0 / c.sample_rate)
+    Y = np.array([np.interp(ts, t, series[f"y_{m}"]) for m in MARKERS])
+    keys = sorted(k for k in series if k.startswith("vlat_"))
+    V = np.array([np.interp(ts, t, series[k]) for k in keys])
+    return ts, Y, V
+
+
+def wave_quantities(series: dict, c: Config, wave_modes=(2, 3)) -> dict[str, float]:
+    """The travelling wave's wavelength ratios, from the modal decomposition.
+
+    Snapshots of the midline's lateral velocity (after ``discard_cycles``,
+    clipped to ``cycles - 1``) give the temporal modes; the markers are
+    projected on them and reconstructed from ``wave_modes`` (1-based, the
+    paper's 2-3); the phase of each reconstructed marker at the activation
+    frequency, fitted linearly along the body, gives the wavelength.
+    """
+    from workbench.modes import decompose, travelling_wavelength
+
+    discard = min(c.discard_cycles, max(c.cycles - 1.0, 0.0))
+    ts, Y, V = markers_at(series, c, discard * c.period)
+    if Y.shape[1] < 8 or V.shape[0] < 2 or (ts[-1] - ts[0]) * c.frequency < 1.0 - 1e-9:
+        # less than one full cycle after the discarded ones: no phase to fit
+        return {"wavelength_ratio": None, "wavelength_ratio_with_tail": None}
+    dec = decompose(V)
+    Yw = dec.reconstruct_markers(Y, wave_modes)
+    pos = np.array([marker_points(c)[m][0] for m in MARKERS])
+    pos = pos - pos[0]
+    body = travelling_wavelength(pos[:-1], Yw[:-1], ts, c.frequency)
+    whole = travelling_wavelength(pos, Yw, ts, c.frequency)
+    out = {"wavelength_ratio": body / c.body_length,
+           "wavelength_ratio_with_tail": whole / (c.body_length + c.tail_length)}
+    return {k: (v if math.isfinite(v) else None) for k, v in out.items()}
+
+
+def run(config: Config, progress=None, out_dir=None):
+    """Run the eel; returns a :class:`workbench.result.Result`.
+
+    Raises :class:`workbench.errors.NumericalError` with the partial result
+    attached when the solve fails.
+    """
+    from ngsolve import Parameter
+
+    from workbench.runner import Recorder, finish_run
+
+    c = config
+    control = SpeedControl(c)
+    speed = Parameter(0.0)
+    mesh, problem, E = build(c, speed)
+    rec = Recorder(scene="soft_eel", params=as_dict(c), problem=problem, out_dir=out_dir,
+                   vtk=c.vtk, vtk_every=c.vtk_every)
+    points = {m: rec.point(p) for m, p in marker_points(c).items()}
+    mid = [rec.point((float(xm), 0.0)) for xm in midline_points(c)]
+    n_cycle = c.steps_per_cycle
+    body_height = c.body_height
+
+    def record(step: int, t: float) -> None:
+        d, v = problem.component("d"), problem.component("v")
+        row = {"time": t, "swim_speed": speed.Get() if c.fluid else 0.0}
+        for m, ev in points.items():
+            u = ev(d)
+            row[f"y_{m}"] = u[1]
+            if m == "tail":
+                row["x_tail"] = u[0]
+        fx, fy = problem.forces().get("robot", (0.0, 0.0))
+        row.update(axial_force=fx, lateral_force=fy)
+        for i in range(1, SEGMENTS + 1):
+            for side in ("L", "R"):
+                row[f"act_{side}{i}"] = float(activation(i, side, t, c.frequency,
+                                                             c.rise_fraction))
+        vy = v.components[1] if v is not None else None
+        for j, ev in enumerate(mid):
+            row[f"vlat_{j:02d}"] = ev(vy)[0] if vy is not None else 0.0
+        rec.add(step, row)
+        if step > 0 and step % n_cycle == 0 and c.fluid:
+            f = np.asarray(rec.rows["axial_force"][-n_cycle - 1:])
+            control.end_cycle(t, -float(np.trapezoid(f) / n_cycle))  # forward = -x
+        speed.Set(control.at(t + c.time_step))
+
+    def quantities(series):
+        t = series["time"]
+        n = min(c.average_cycles * n_cycle, len(t) - 1)  # a run shorter than that: all of it
+        last = slice(len(t) - n - 1, len(t))
+        fx = series["axial_force"][last]
+        mean_fx = float(np.trapezoid(fx) / n) if len(fx) > 1 else float(fx[-1])
+        y_tail = series["y_tail"][last]
+        out = {"swim_speed": float(series["swim_speed"][-1]),
+               "mean_axial_force": -mean_fx * body_height,
+               "mean_axial_force_per_depth": -mean_fx,
+               "tail_amplitude": 0.5 * float(y_tail.max() - y_tail.min()),
+               "youngs_modulus": E,
+               "swim_speed_change": control.last_change}
+        out.update(wave_quantities(series, c))
+        return out
+
+    return finish_run(rec, c, record, quantities, progress=progress)
+
+
+def accuracy_ladder(base: dict):
+    """The accuracy study's ladder: order 2, 3 at mesh levels 0, 1 (errors against the
+    finest rung), on two activation cycles."""
+    from workbench.ladder import LadderSpec
+
+    fixed = {"cycles": 2.0, "discard_cycles": 1.0, **dict(base)}
+    rungs = (("k2 L0", {"order": 2, "level": 0}), ("k3 L0", {"order": 3, "level": 0}),
+             ("k2 L1", {"order": 2, "level": 1}), ("k3 L1", {"order": 3, "level": 1}))
+    return LadderSpec(base=fixed, rungs=rungs, quantities=("mean_axial_force", "tail_amplitude"))
+
+
+SCENE = Scene(name="soft_eel",
+              summary="six-segment pneumatic soft eel in a 2D shallow channel: imposed or "
+                      "self-propelled swimming, body-wave modes",
+              config=Config, run=run, headline=headline,
+              coarse={"order": 2, "cycles": 0.25, "steps_per_cycle": 24, "body_h": 0.005,
+                      "far_h": 0.04, "tank_length": 0.7, "head_distance": 0.1,
+                      "ramp_cycles": 0.25},
+              ladder=accuracy_ladder)

@@ -1,0 +1,107 @@
+"""Soft eel: self-propelled swimming speed against activation frequency and water depth.
+
+    python -m studies.eel_sweep                         # through the service (embedded)
+    python -m studies.eel_sweep --direct                # in this process
+    python -m studies.eel_sweep --frequencies 0.5,1,1.5,2 --depths 0.06
+    python -m studies.eel_sweep --url http://host:8000 --token T
+
+Frequencies (default 0.5-2 Hz) at the default depth, and depths (default
+20, 40, 60, 120 mm) at the default frequency, in ``--mode`` (default
+self_propelled).  Writes ``table.csv`` and ``table.json`` into --out and
+prints the table (swim speed, mean axial force, tail amplitude, wavelength
+ratios, status, wall time).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import sys
+import time
+from pathlib import Path
+
+SCENE = "soft_eel"
+COLUMNS = ("frequency", "water_depth", "status", "swim_speed", "mean_axial_force",
+           "tail_amplitude", "wavelength_ratio", "wavelength_ratio_with_tail", "wall_time_s")
+
+
+def _floats(text: str) -> list[float]:
+    return [float(v) for v in text.split(",") if v.strip()]
+
+
+def _direct(runs: list[dict]) -> list[dict]:
+    from models import soft_eel as se
+    from workbench.errors import NumericalError
+    from workbench.params import make_config
+
+    rows = []
+    for params in runs:
+        t0 = time.perf_counter()
+        try:
+            res = se.run(make_config(se.Config, params))
+            status, q = res.status, res.quantities
+        except NumericalError as err:
+            status, q = f"failed: {err.reason}", {}
+        rows.append({**params, "status": status, **q, "wall_time_s": time.perf_counter() - t0})
+    return rows
+
+
+def _service(runs: list[dict], url: str | None, token: str | None, workers: int) -> list[dict]:
+    from service.client import Client, EmbeddedService
+
+    def go(client):
+        out = []
+        for params in runs:  # one sweep per run keeps the pairs (frequency, depth) explicit
+            base = {k: v for k, v in params.items()}
+            rows = client.run_sweep(SCENE, vary={"frequency": [base.pop("frequency")]},
+                                    base=base)
+            for r in rows:
+                flat = {**r.get("params", {}), **r.get("quantities", {})}
+                flat.update(status=r.get("status"), wall_time_s=r.get("wall_time_s"))
+                out.append(flat if flat.get("frequency") is not None else {**params, **r})
+        return out
+
+    if url:
+        return go(Client(url, token=token))
+    with EmbeddedService(workers=workers) as svc:
+        return go(svc.client())
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m studies.eel_sweep", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--frequencies", default="0.5,0.9,1.25,1.5,2.0")
+    p.add_argument("--depths", default="0.02,0.04,0.06,0.12")
+    p.add_argument("--mode", default="self_propelled", choices=("imposed", "self_propelled"))
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
+    p.add_argument("--direct", action="store_true", help="run in this process, no service")
+    p.add_argument("--url", default=None)
+    p.add_argument("--token", default=None)
+    p.add_argument("--workers", type=int, default=1)
+    p.add_argument("--out", default="results/eel_sweep")
+    args = p.parse_args(argv)
+
+    base = {"mode": args.mode, **dict(kv.split("=", 1) for kv in args.set)}
+    runs = [{**base, "frequency": f} for f in _floats(args.frequencies)]
+    runs += [{**base, "water_depth": d, "frequency": 0.9} for d in _floats(args.depths)]
+    t0 = time.perf_counter()
+    rows = _direct(runs) if args.direct else _service(runs, args.url, args.token, args.workers)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "table.json").write_text(json.dumps(rows, indent=1, default=str))
+    with open(out / "table.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(COLUMNS)
+        for r in rows:
+            w.writerow([r.get(k) for k in COLUMNS])
+    print(" | ".join(COLUMNS))
+    for r in rows:
+        print(" | ".join("-" if r.get(k) is None else (f"{r[k]:.4g}" if isinstance(r[k], float)
+                                                       else str(r[k])) for k in COLUMNS))
+    print(f"sweep wall time {time.perf_counter() - t0:.1f} s; written {out}/table.csv")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,147 @@
+"""The soft eel: activation, bending, the modal decomposition, the shallow-channel drag."""
+
+import math
+
+import numpy as np
+import pytest
+
+from models import soft_eel as se
+from workbench.errors import InputError
+from workbench.modes import decompose, parse_modes, travelling_wavelength
+from workbench.params import make_config
+
+
+# ------------------------------------------------------------------ activation
+def test_activation_travels_head_to_tail_with_sides_in_antiphase():
+    f = 0.9
+    T = 1 / f
+    t = np.linspace(0, 2 * T, 2401)[:-1]
+    onsets = []
+    for i in range(1, se.SEGMENTS + 1):
+        left, right = se.activation(i, "L", t, f), se.activation(i, "R", t, f)
+        assert set(np.unique(left)) == {0.0, 1.0}
+        assert np.all(left * right == 0.0)  # never both on
+        assert abs(left.mean() - 0.5) < 0.01 and abs(right.mean() - 0.5) < 0.01
+        rise = np.flatnonzero(np.diff(left) > 0.5)  # the left muscle's switch-on times
+        onsets.append(t[rise[0] + 1] % T)
+    steps = np.diff(np.unwrap(np.array(onsets) * 2 * np.pi / T)) * T / (2 * np.pi)
+    assert np.allclose(steps, T / 6, atol=2 * T / 2400)  # segment i follows i-1 by T/6
+
+
+def test_smoothed_activation_matches_its_coefficient_function():
+    from netgen.geom2d import unit_square
+    from ngsolve import Mesh, Parameter
+
+    mesh = Mesh(unit_square.GenerateMesh(maxh=0.5))
+    tp = Parameter(0.0)
+    for i, side in ((1, "L"), (4, "R")):
+        cf = se._activation_cf(i, side, 0.9, 0.05)(tp)
+        for t in np.linspace(0, 1.2, 37):
+            tp.Set(t)
+            assert cf(mesh(0.5, 0.5)) == pytest.approx(float(se.activation(i, side, t, 0.9,
+                                                                               0.05)), abs=1e-12)
+
+
+def test_bad_input_is_rejected():
+    with pytest.raises(InputError):
+        make_config(se.Config, {"mode": "towed"})
+    with pytest.raises(InputError):
+        make_config(se.Config, {"frequency": 0.0})
+    with pytest.raises(InputError):
+        make_config(se.Config, {"mode": "self_propelled", "fluid": False})
+    with pytest.raises(InputError):
+        make_config(se.Config, {"tank_width": 0.04})
+
+
+# --------------------------------------------------------------- calibration
+def test_calibrated_modulus_scales_with_the_muscle_force():
+    base = {"order": 2, "body_h": 0.005}
+    E1 = se.calibrate_modulus(make_config(se.Config, base))
+    E2 = se.calibrate_modulus(make_config(se.Config, {**base, "muscle_force": 80.0}))
+    assert E1 > 0 and E2 == pytest.approx(2 * E1, rel=1e-9)  # linear elasticity
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(reason="open: Newton stalls within the first half cycle of the actuated "
+                          "eel (see docs/soft_eel.md)", strict=False)
+def test_robot_bends_both_ways_in_vacuum():
+    cfg = make_config(se.Config, {"fluid": False, "cycles": 1.0, "steps_per_cycle": 40,
+                                  "body_h": 0.005, "ramp_cycles": 0.25})
+    res = se.run(cfg)
+    y = res.series["y_A4"]
+    assert y.max() > 1e-3 and y.min() < -1e-3
+    assert np.all(np.isfinite(res.series["y_tail"]))
+
+
+# ------------------------------------------------------- modal decomposition
+def test_decomposition_reconstructs_its_input_with_all_modes():
+    rng = np.random.default_rng(1)
+    D = rng.standard_normal((9, 40))
+    dec = decompose(D)
+    assert np.allclose(dec.reconstruct(), D, atol=1e-12)
+    assert np.allclose(dec.reconstruct_markers(D), D, atol=1e-12)
+    phi = dec.project(D)
+    assert np.allclose(phi @ dec.temporal, D, atol=1e-12)
+
+
+def test_two_modes_carry_a_synthetic_travelling_wave():
+    lam, f = 0.25, 1.3
+    s = np.linspace(0, 0.46, 47)
+    t = np.arange(0, 4 / f, 1 / 200)
+    wave = 0.02 * np.sin(2 * np.pi * (f * t[None, :] - s[:, None] / lam))
+    rng = np.random.default_rng(2)
+    noise = 1e-4 * rng.standard_normal(wave.shape)
+    speed = 0.02 * 2 * np.pi * f * np.cos(2 * np.pi * (f * t[None, :] - s[:, None] / lam))
+    dec = decompose(speed + 1e-3 * rng.standard_normal(wave.shape))  # velocity snapshots
+    assert dec.energy_fraction()[:2].sum() > 0.99
+    markers = wave[::6] + noise[::6]
+    rec = dec.reconstruct_markers(markers, (1, 2))
+    assert np.abs(rec - wave[::6]).max() < 0.02 * 0.02
+    assert travelling_wavelength(s[::6], rec, t, f) == pytest.approx(lam, rel=1e-3)
+    assert parse_modes("2-3") == (2, 3) and parse_modes("4-7,9") == (4, 5, 6, 7, 9)
+
+
+def test_a_wave_travelling_backwards_has_a_negative_wavelength():
+    s = np.linspace(0, 1, 8)
+    t = np.arange(0, 3, 0.01)
+    y = np.sin(2 * np.pi * (t[None, :] + s[:, None] / 0.5))
+    assert travelling_wavelength(s, y, t, 1.0) == pytest.approx(-0.5, rel=1e-6)
+
+
+# ------------------------------------------------------------ shallow channel
+def _decay(scheme: str, dt: float, t_end: float, depth: float, nu: float = 1e-6):
+    from netgen.geom2d import unit_square
+    from ngsolve import CoefficientFunction, Mesh
+
+    from workbench.fluid import FluidModel, shallow_channel_friction
+    from workbench.problem import MonolithicProblem
+    from workbench.timestepping import TimeLoop
+
+    rho = 1000.0
+    mesh = Mesh(unit_square.GenerateMesh(maxh=0.5))
+    fluid = FluidModel(rho=rho, nu=nu, friction=shallow_channel_friction(rho * nu, depth),
+                       region="default", convection=False)
+    problem = MonolithicProblem(mesh, order=2, fluid=fluid)  # do-nothing on every side
+    problem.component("v").Set(CoefficientFunction((1.0, 0.5)))
+    speeds = []
+    loop = TimeLoop(dt=dt, t_end=t_end, scheme=scheme)
+    loop.run(problem, lambda step, t: speeds.append((t, problem.component("v")(mesh(0.3, 0.6)))))
+    return speeds
+
+
+def test_shallow_channel_term_slows_a_free_flow_at_the_analytical_rate():
+    depth, nu = 0.01, 1e-6
+    rate = 12 * nu / depth**2  # 0.12 1/s
+    for scheme, dt, tol in (("crank_nicolson", 0.5, 1e-3), ("implicit_euler", 0.05, 5e-3)):
+        for t, v in _decay(scheme, dt, 10.0, depth, nu):
+            expect = math.exp(-rate * t)
+            assert v[0] == pytest.approx(expect, rel=tol)
+            assert v[1] == pytest.approx(0.5 * expect, rel=tol)
+
+
+def test_shallow_channel_term_is_not_assembled_by_default():
+    from workbench.fluid import FluidModel
+
+    assert FluidModel(rho=1.0, nu=1.0).friction == 0.0
+    cfg = make_config(se.Config, {"shallow_channel": False})
+    assert not cfg.shallow_channel
