@@ -58,7 +58,11 @@ CASES: dict[str, CaseData] = {
     "CFD3": CaseData("fluid", False, rho_f=1e3, nu_f=1e-3, U=2.0, dt=0.005, end_time=8.0),
     "FSI1": CaseData("fsi", True, 1e3, 0.4, 0.5e6, 1e3, 1e-3, 0.2),
     "FSI2": CaseData("fsi", False, 1e4, 0.4, 0.5e6, 1e3, 1e-3, 1.0, dt=0.004, end_time=12.0),
-    "FSI3": CaseData("fsi", False, 1e3, 0.4, 2.0e6, 1e3, 1e-3, 2.0, dt=0.002, end_time=7.0),
+    # FSI3 from rest: the flag's oscillation grows out of round-off, measured at k = 2:
+    # uy_A amplitude 4e-5 m at t = 4 s, 9e-4 m at 6 s, 3.6e-3 m at 6.9 s (doubling about
+    # every 0.45 s), so the 35 mm limit cycle is reached near t = 8.5 s; 12 s leaves
+    # several periods for the statistics.
+    "FSI3": CaseData("fsi", False, 1e3, 0.4, 2.0e6, 1e3, 1e-3, 2.0, dt=0.002, end_time=12.0),
 }
 
 
