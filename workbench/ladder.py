@@ -178,7 +178,7 @@ def plot(analysis: Analysis, quantities: Iterable[str], path, title: str = "") -
         front = sorted((p for p in pts if p[0] in analysis.pareto.get(q, [])),
                        key=lambda p: p[1])
         if front:
-            ax.loglog([p[1] for p in front], [p[2] for p in front], "-", color="tab:red",
+            ax.loglog([p[1] for p in front], [p[2] for p in front], "-o", color="tab:red",
                       label="Pareto front")
             ax.legend(fontsize=8)
         ax.set_xlabel("wall time (s)")
