@@ -80,11 +80,14 @@ class Recorder:
 
     @staticmethod
     def periodic(series: dict[str, np.ndarray], names) -> dict[str, float]:
-        """``<q>_mean``, ``<q>_amplitude``, ``<q>_frequency`` over the last full period."""
+        """``<q>_mean``, ``<q>_amplitude``, ``<q>_frequency`` over the last full period.
+
+        A frequency that cannot be computed (no full period yet) is None.
+        """
         out = {}
         for q in names:
             for k, v in periodic_statistics(series["time"], series[q]).items():
-                out[f"{q}_{k}"] = v
+                out[f"{q}_{k}"] = v if np.isfinite(v) else None  # None: not computable
         return out
 
     def _make_vtk(self):
