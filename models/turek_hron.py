@@ -92,7 +92,7 @@ class Config:
     theta_shift: float = param(1.0, "1/s", "c of the shifted Crank-Nicolson scheme, "
                                "theta = 1/2 + c dt", min=0.0)
     extension: str = param("harmonic_meshdep", "", "mesh extension operator in the fluid",
-                           choices=("harmonic_meshdep", "harmonic"))
+                           choices=("harmonic_meshdep", "harmonic_meshdep2", "harmonic"))
     newton_rtol: float = param(1e-8, "", "Newton tolerance of steady solves and first "
                                "steps: residual reduction", min=0.0, min_exclusive=True,
                                max=1e-2)

@@ -51,6 +51,28 @@ def harmonic_meshdep(d, z, mesh):
     return SCALE * (1.0 / h) * InnerProduct(Grad(d), Grad(z))
 
 
+@register("harmonic_meshdep2")
+def harmonic_meshdep2(d, z, mesh):
+    """Harmonic extension with stiffness h_min / h^2: stiffening grows with the square.
+
+    The smallest elements (h = h_min, e.g. at the corners of a solid) are as
+    stiff as with :func:`harmonic_meshdep`, larger ones much softer, so that a
+    large motion of a refined corner is carried by the coarse far field.
+    """
+    h = specialcf.mesh_size
+    return SCALE * (smallest_element_size(mesh) / h**2) * InnerProduct(Grad(d), Grad(z))
+
+
+def smallest_element_size(mesh) -> float:
+    """The smallest ``specialcf.mesh_size`` over the mesh's elements."""
+    import numpy as np
+    from ngsolve import ET, VOL, IntegrationRule
+
+    et = ET.TRIG if mesh.dim == 2 else ET.TET
+    pts = mesh.MapToAllElements({et: IntegrationRule(et, 0)}, VOL)
+    return float(np.min(np.asarray(specialcf.mesh_size(pts))))
+
+
 def get_extension(name: str) -> Extension:
     """The extension operator registered as ``name``."""
     try:
