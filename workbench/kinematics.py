@@ -7,7 +7,7 @@ current configuration.
 
 from __future__ import annotations
 
-from ngsolve import Det, Grad, Id, Inv, Trace
+from ngsolve import Det, Grad, Id, Inv
 
 
 def deformation_gradient(d):
@@ -18,21 +18,6 @@ def deformation_gradient(d):
 def green_lagrange(F):
     """E = (F^T F - I) / 2."""
     return 0.5 * (F.trans * F - Id(F.dims[0]))
-
-
-def jacobian(F):
-    """J = det F."""
-    return Det(F)
-
-
-def inverse(F):
-    """F^{-1}."""
-    return Inv(F)
-
-
-def trace(A):
-    """Trace of a square matrix CoefficientFunction."""
-    return Trace(A)
 
 
 class MeshMap:
