@@ -47,6 +47,8 @@ class CaseData:
     gravity: float = 0.0
     dt: float = 0.0  # default time step of the unsteady cases
     end_time: float = 0.0  # default end time of the unsteady cases
+    order: int = 3  # default polynomial order
+    extension: str = "harmonic_meshdep"  # default mesh extension
 
 
 CASES: dict[str, CaseData] = {
@@ -57,12 +59,16 @@ CASES: dict[str, CaseData] = {
     "CFD2": CaseData("fluid", True, rho_f=1e3, nu_f=1e-3, U=1.0),
     "CFD3": CaseData("fluid", False, rho_f=1e3, nu_f=1e-3, U=2.0, dt=0.005, end_time=8.0),
     "FSI1": CaseData("fsi", True, 1e3, 0.4, 0.5e6, 1e3, 1e-3, 0.2),
-    "FSI2": CaseData("fsi", False, 1e4, 0.4, 0.5e6, 1e3, 1e-3, 1.0, dt=0.004, end_time=12.0),
+    # FSI2: the flag tip swings 8 cm; under the 1/h extension the cells at its corners
+    # collapse (det F = 0.044 at t = 9.24 s), the h_min/h^2 stiffening keeps them sound.
+    "FSI2": CaseData("fsi", False, 1e4, 0.4, 0.5e6, 1e3, 1e-3, 1.0, dt=0.004, end_time=12.0,
+                     order=2, extension="harmonic_meshdep2"),
     # FSI3 from rest: the flag's oscillation grows out of round-off, measured at k = 2:
     # uy_A amplitude 4e-5 m at t = 4 s, 9e-4 m at 6 s, 3.6e-3 m at 6.9 s (doubling about
     # every 0.45 s), so the 35 mm limit cycle is reached near t = 8.5 s; 12 s leaves
     # several periods for the statistics.
-    "FSI3": CaseData("fsi", False, 1e3, 0.4, 2.0e6, 1e3, 1e-3, 2.0, dt=0.002, end_time=12.0),
+    "FSI3": CaseData("fsi", False, 1e3, 0.4, 2.0e6, 1e3, 1e-3, 2.0, dt=0.002, end_time=12.0,
+                     order=2),
 }
 
 
@@ -79,8 +85,9 @@ class Config:
     """Parameters of a Turek-Hron run."""
 
     case: str = param("FSI1", "", "benchmark case", choices=CASE_NAMES)
-    order: int = param(3, "", "velocity/displacement polynomial order k (pressure k-1); "
-                       "the geometry is curved to the same order", min=2, max=6)
+    order: int = param(0, "", "velocity/displacement polynomial order k >= 2 (pressure "
+                       "k-1), the geometry curved to the same order; 0 selects the case "
+                       "default (2 for FSI2 and FSI3, 3 otherwise)", min=0, max=6)
     level: int = param(0, "", "mesh refinement level (0 is the default mesh, each level "
                        "halves the element size)", min=0, max=4)
     dt: float = param(0.0, "s", "time step; 0 selects the case default", min=0.0)
@@ -91,8 +98,10 @@ class Config:
                                       "shifted_crank_nicolson"))
     theta_shift: float = param(1.0, "1/s", "c of the shifted Crank-Nicolson scheme, "
                                "theta = 1/2 + c dt", min=0.0)
-    extension: str = param("harmonic_meshdep", "", "mesh extension operator in the fluid",
-                           choices=("harmonic_meshdep", "harmonic_meshdep2", "harmonic"))
+    extension: str = param("auto", "", "mesh extension operator in the fluid; auto selects "
+                           "the case default (harmonic_meshdep2 for FSI2, harmonic_meshdep "
+                           "otherwise)",
+                           choices=("auto", "harmonic_meshdep", "harmonic_meshdep2", "harmonic"))
     newton_rtol: float = param(1e-8, "", "Newton tolerance of steady solves and first "
                                "steps: residual reduction", min=0.0, min_exclusive=True,
                                max=1e-2)
@@ -132,8 +141,20 @@ class Config:
     def t_end(self) -> float:
         return self.end_time if self.end_time > 0 else self.data.end_time
 
+    @property
+    def k(self) -> int:
+        """The polynomial order in use (``order``, or the case default)."""
+        return self.order if self.order > 0 else self.data.order
+
+    @property
+    def mesh_extension(self) -> str:
+        """The mesh extension in use (``extension``, or the case default)."""
+        return self.extension if self.extension != "auto" else self.data.extension
+
     def check(self) -> None:
         """Cross-parameter checks (after each value passed its own range)."""
+        if self.order == 1:
+            raise InputError("order", self.order, "0 (the case default) or 2 to 6")
         if not self.steady and self.time_step > self.t_end:
             raise InputError("dt", self.dt, f"a time step no larger than end_time = {self.t_end}")
 
@@ -217,7 +238,7 @@ def build(config: Config):
     from workbench.solid import SolidModel
 
     c = config.data
-    mesh = make_mesh(c.physics, config.order, config.level)
+    mesh = make_mesh(c.physics, config.k, config.level)
     fluid = solid = None
     if c.physics in ("fluid", "fsi"):
         fluid = FluidModel(rho=c.rho_f, nu=c.nu_f)
@@ -235,8 +256,9 @@ def build(config: Config):
             forces={"body": "cylinder|interface"})
     newton = NewtonSettings(rtol=config.newton_rtol, step_rtol=config.newton_step_rtol,
                             max_iterations=config.newton_max_iterations)
-    problem = MonolithicProblem(mesh, order=config.order, fluid=fluid, solid=solid, bcs=bcs,
-                                steady=c.steady, extension=config.extension, newton=newton)
+    problem = MonolithicProblem(mesh, order=config.k, fluid=fluid, solid=solid, bcs=bcs,
+                                steady=c.steady, extension=config.mesh_extension,
+                                newton=newton)
     return mesh, problem
 
 
@@ -277,7 +299,8 @@ def run(config: Config, progress=None, out_dir=None):
     from workbench.runner import Recorder, finish_run
 
     mesh, problem = build(config)
-    rec = Recorder(scene="turek_hron", params=as_dict(config), problem=problem, out_dir=out_dir,
+    params = {**as_dict(config), "order": config.k, "extension": config.mesh_extension}
+    rec = Recorder(scene="turek_hron", params=params, problem=problem, out_dir=out_dir,
                    vtk=config.vtk, vtk_every=config.vtk_every)
     pointA = rec.point(POINT_A) if problem.has_d else None
 

@@ -30,8 +30,9 @@ def _fmt(v, spec=".6g") -> str:
     return format(v, spec)
 
 
-def bench_turek_hron(cases, extra: dict[str, str], progress: bool = True) -> list[dict]:
-    """Run the Turek-Hron cases; one row per case and quantity."""
+def bench_turek_hron(cases, extra: dict[str, str], progress: bool = True,
+                     out_dir: str | None = None) -> list[dict]:
+    """Run the Turek-Hron cases; one row per case and quantity (HDF5 per case in ``out_dir``)."""
     from models import turek_hron as th
     from workbench.errors import NumericalError
     from workbench.parallel import threads
@@ -44,7 +45,8 @@ def bench_turek_hron(cases, extra: dict[str, str], progress: bool = True) -> lis
         bar = _progress(case) if progress and not cfg.steady else None
         try:
             with threads():
-                res = th.run(cfg, progress=bar)
+                res = th.run(cfg, progress=bar,
+                             out_dir=f"{out_dir}/{case}" if out_dir else None)
         except NumericalError as err:
             res = err.result
             print(f"{case}: {err}", file=sys.stderr)
@@ -121,13 +123,14 @@ def main(argv=None) -> int:
                    help="override a parameter for every case")
     p.add_argument("--json", metavar="FILE", help="also write the rows as JSON")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.add_argument("--out", metavar="DIR", help="write each case's result (HDF5) to DIR/CASE")
     args = p.parse_args(argv)
     from workbench.errors import InputError
 
     cases = args.cases.split(",") if args.cases else list(DEFAULT_CASES[args.scene])
     extra = dict(s.partition("=")[::2] for s in args.set)
     try:
-        rows = bench_turek_hron(cases, extra, progress=not args.quiet)
+        rows = bench_turek_hron(cases, extra, progress=not args.quiet, out_dir=args.out)
     except InputError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

@@ -19,7 +19,7 @@ def test_scenes_and_show():
     assert show.returncode == 0
     params = {p["name"]: p for p in json.loads(show.stdout)["parameters"]}
     assert params["case"]["default"] == "FSI1" and "FSI3" in params["case"]["choices"]
-    assert params["dt"]["unit"] == "s" and params["order"]["min"] == 2
+    assert params["dt"]["unit"] == "s" and params["order"]["max"] == 6
 
 
 def test_run_json_is_exactly_one_object():
@@ -33,7 +33,7 @@ def test_run_json_is_exactly_one_object():
 
 
 @pytest.mark.parametrize("setting,name", [
-    ("case=FSI9", "case"), ("order=0", "order"), ("dt=-0.001", "dt"), ("colour=blue", "colour"),
+    ("case=FSI9", "case"), ("order=1", "order"), ("dt=-0.001", "dt"), ("colour=blue", "colour"),
     ("order", "--set"),
 ])
 def test_bad_input_exits_2_naming_the_parameter(setting, name):

@@ -24,3 +24,14 @@ def test_series_without_oscillation_has_no_frequency():
 def test_relative_error():
     assert relative_error(1.01, 1.0) == 0.010000000000000009
     assert np.isnan(relative_error(None, 1.0))
+
+
+def test_secondary_maxima_are_not_taken_for_a_period():
+    # Two humps per period, as the Turek-Hron FSI2 lift: the fundamental is 2 Hz.
+    t = np.arange(0, 4.0, 2e-3)
+    f = 1.0 + np.sin(2 * np.pi * 2.0 * t) + 0.6 * np.sin(2 * np.pi * 6.0 * t)
+    s = periodic_statistics(t, f)
+    assert abs(s["frequency"] - 2.0) < 2e-3
+    hi, lo = f[t > 3.0].max(), f[t > 3.0].min()
+    assert abs(s["amplitude"] - 0.5 * (hi - lo)) < 1e-3
+    assert abs(s["mean"] - 0.5 * (hi + lo)) < 1e-3

@@ -38,15 +38,62 @@ def _extrema(t: np.ndarray, f: np.ndarray, kind: str) -> tuple[np.ndarray, np.nd
     return np.array(tt), (vv if kind == "max" else -vv)
 
 
+def _fundamental_period(t: np.ndarray, f: np.ndarray) -> float | None:
+    """The fundamental period of the end of ``f(t)``, from its autocorrelation.
+
+    The last quarter of the series (the last half if the quarter holds no
+    two periods) is resampled uniformly and a linear trend removed; the
+    period is the first lag, past the first sign change of the
+    autocorrelation, at which it has a local maximum of at least half the
+    zero-lag value.  Unlike the spacing of successive maxima this does not
+    mistake a secondary hump (the Turek-Hron FSI2 lift has two per period)
+    for a period.  None when the series does not repeat.
+    """
+    for fraction in (0.25, 0.5):
+        sel = t >= t[-1] - fraction * (t[-1] - t[0])
+        period = _autocorrelation_period(t[sel], f[sel])
+        if period is not None:
+            return period
+    return None
+
+
+def _autocorrelation_period(t: np.ndarray, f: np.ndarray) -> float | None:
+    n = len(t)
+    if n < 8:
+        return None
+    tu = np.linspace(t[0], t[-1], n)
+    g = np.interp(tu, t, f)
+    g = g - np.polyval(np.polyfit(tu - tu[0], g, 1), tu - tu[0])
+    g0 = float(g @ g) / n
+    if g0 <= 0.0:
+        return None
+    spectrum = np.fft.rfft(g, 2 * n)
+    ac = np.fft.irfft(spectrum * spectrum.conj(), 2 * n)[: n // 2]
+    ac = ac / (n - np.arange(n // 2)) / g0
+    below = np.where(ac < 0.0)[0]  # a period is looked for only past the first decorrelation
+    if not len(below):
+        return None
+    peaks = np.where((ac[1:-1] > ac[:-2]) & (ac[1:-1] >= ac[2:]) & (ac[1:-1] > 0.5))[0] + 1
+    peaks = peaks[peaks > below[0]]
+    if not len(peaks):
+        return None
+    k = peaks[0]
+    y0, y1, y2 = ac[k - 1], ac[k], ac[k + 1]
+    den = y0 - 2 * y1 + y2
+    return (k + (0.5 * (y0 - y2) / den if den != 0 else 0.0)) * (tu[1] - tu[0])
+
+
 def periodic_statistics(t, f, min_relative_amplitude: float = 1e-6) -> dict[str, float]:
     """Mean, amplitude and frequency over the last full period of ``f(t)``.
 
-    The last full period runs between the last two local maxima; over it
-    ``mean = (max + min) / 2`` and ``amplitude = (max - min) / 2`` (the
-    Turek-Hron convention), and ``frequency = 1 / period``.  Series that do
-    not oscillate (fewer than two maxima, or an amplitude below
-    ``min_relative_amplitude`` of the mean) give NaN for the frequency and
-    the mean/amplitude of the whole last half of the series.
+    The last full period runs between the last two principal maxima -- the
+    highest maximum within a fundamental period (:func:`_fundamental_period`),
+    so secondary humps are skipped; over it ``mean = (max + min) / 2`` and
+    ``amplitude = (max - min) / 2`` (the Turek-Hron convention), and
+    ``frequency = 1 / period``.  Series that do not oscillate (no repeating
+    pattern, or an amplitude below ``min_relative_amplitude`` of the mean)
+    give NaN for the frequency and the mean/amplitude of the whole last half
+    of the series.
     """
     t = np.asarray(t, dtype=float)
     f = np.asarray(f, dtype=float)
@@ -54,22 +101,46 @@ def periodic_statistics(t, f, min_relative_amplitude: float = 1e-6) -> dict[str,
     if len(t) < 3:
         v = float(f[-1]) if len(f) else nan
         return {"mean": v, "amplitude": 0.0 if len(f) else nan, "frequency": nan}
-    tmax, _ = _extrema(t, f, "max")
-    if len(tmax) >= 2:
-        t0, t1 = tmax[-2], tmax[-1]
-        window = (t >= t0 - 1e-12) & (t <= t1 + 1e-12)
-        _, vmax = _extrema(t, f, "max")
+    tmax, vmax = _extrema(t, f, "max")
+    window = _last_period(tmax, vmax, t[-1], _fundamental_period(t, f))
+    if window is not None:
+        (t0, v0), (t1, v1) = window
         tmin, vmin = _extrema(t, f, "min")
         inside = (tmin > t0) & (tmin < t1)
-        hi = max(vmax[-1], vmax[-2])
-        lo = vmin[inside].min() if inside.any() else f[window].min()
+        span = (t >= t0 - 1e-12) & (t <= t1 + 1e-12)
+        hi = max(v0, v1)
+        lo = vmin[inside].min() if inside.any() else f[span].min()
         amp = 0.5 * (hi - lo)
         mean = 0.5 * (hi + lo)
         if amp > min_relative_amplitude * max(abs(mean), 1e-300):
-            return {"mean": float(mean), "amplitude": float(amp), "frequency": 1.0 / (t1 - t0)}
+            return {"mean": float(mean), "amplitude": float(amp),
+                    "frequency": float(1.0 / (t1 - t0))}
     tail = f[len(f) // 2:]
     return {"mean": float(0.5 * (tail.max() + tail.min())),
             "amplitude": float(0.5 * (tail.max() - tail.min())), "frequency": nan}
+
+
+def _last_period(tmax, vmax, t_end: float, period: float | None):
+    """The last two principal maxima ``((t0, v0), (t1, v1))``, or None.
+
+    Without a fundamental period these are simply the last two maxima.
+    """
+    if len(tmax) < 2:
+        return None
+    if period is None:
+        return (tmax[-2], vmax[-2]), (tmax[-1], vmax[-1])
+
+    def highest(lo: float, hi: float):
+        sel = np.where((tmax >= lo) & (tmax <= hi))[0]
+        return None if not len(sel) else sel[np.argmax(vmax[sel])]
+
+    i1 = highest(t_end - 1.1 * period, t_end)
+    if i1 is None:
+        return None
+    i0 = highest(tmax[i1] - 1.25 * period, tmax[i1] - 0.75 * period)
+    if i0 is None:
+        return None
+    return (tmax[i0], vmax[i0]), (tmax[i1], vmax[i1])
 
 
 def relative_error(value: float | None, reference: float | None) -> float:
