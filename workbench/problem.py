@@ -47,6 +47,7 @@ from ngsolve import (
 
 from . import fluid as fl
 from . import solid as so
+from .compiling import compile_cf
 from .errors import DegenerateMesh
 from .extension import get_extension
 from .kinematics import MeshMap
@@ -94,12 +95,12 @@ class _Terms:
     def add(self, region: str, expr) -> None:
         self.terms.setdefault(region, []).append(expr)
 
-    def into(self, form, mesh):
+    def into(self, form, mesh, real: bool = False, maxderiv: int = 2):
         for region, exprs in self.terms.items():
             total = exprs[0]
             for e in exprs[1:]:
                 total = total + e
-            form += total.Compile() * dx(definedon=mesh.Materials(region))
+            form += compile_cf(total, real, maxderiv) * dx(definedon=mesh.Materials(region))
         return form
 
 
@@ -132,6 +133,10 @@ class MonolithicProblem:
     min_mesh_jacobian:
         The run stops with :class:`DegenerateMesh` when det(I + grad d) in the
         fluid falls below this value.
+    realcompile:
+        Compile the integrands to C++ (:mod:`workbench.compiling`): several
+        times faster residuals and Jacobians for a compilation when the
+        problem is built; :func:`workbench.compiling.wanted` tells when it pays.
     """
 
     def __init__(self, mesh, *, order: int, fluid: fl.FluidModel | None = None,
@@ -139,7 +144,7 @@ class MonolithicProblem:
                  steady: bool = False, extension: str = "harmonic_meshdep",
                  mesh_motion: Callable[[Parameter], CoefficientFunction] | None = None,
                  newton: NewtonSettings | None = None, min_mesh_jacobian: float = 0.05,
-                 solver: str | None = None):
+                 solver: str | None = None, realcompile: bool = False):
         if fluid is None and solid is None:
             raise ValueError("a problem needs a fluid, a solid or both")
         if order < 2:
@@ -153,6 +158,7 @@ class MonolithicProblem:
         self.dim = mesh.dim
         self.min_mesh_jacobian = min_mesh_jacobian
         self.solver = solver or direct_solver()
+        self.realcompile = realcompile
 
         self.has_v = fluid is not None or not steady
         self.has_p = fluid is not None
@@ -313,9 +319,11 @@ class MonolithicProblem:
                 for region, f in new.items():
                     b.add(region, -(th * f + (1 - th) * prev[region]))
 
-        self.a = a.into(BilinearForm(self.X), self.mesh)
-        self.b = b.into(LinearForm(self.X), self.mesh)
-        self.force_form = af.into(BilinearForm(self.X), self.mesh) if af.terms else None
+        real = self.realcompile
+        self.a = a.into(BilinearForm(self.X), self.mesh, real, maxderiv=1)
+        self.b = b.into(LinearForm(self.X), self.mesh, real, maxderiv=0)
+        self.force_form = (af.into(BilinearForm(self.X), self.mesh, real, maxderiv=0)
+                           if af.terms else None)
 
     # ---------------------------------------------------------- force probes
     def _build_force_probes(self) -> None:
