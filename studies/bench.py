@@ -37,12 +37,13 @@ def bench_turek_hron(cases, extra: dict[str, str], progress: bool = True,
     from workbench.errors import NumericalError
     from workbench.parallel import threads
     from workbench.params import make_config
+    from workbench.progress import TimeBar
 
     rows = []
     for case in cases:
         cfg = make_config(th.Config, {**extra, "case": case})
         t0 = time.perf_counter()
-        bar = _progress(case) if progress and not cfg.steady else None
+        bar = TimeBar(case) if progress and not cfg.steady else None
         try:
             with threads():
                 res = th.run(cfg, progress=bar,
@@ -77,25 +78,6 @@ def bench_turek_hron(cases, extra: dict[str, str], progress: bool = True,
                          "status": res.status if res else "failed",
                          "params": res.params if res else {}})
     return rows
-
-
-class _progress:
-    """A tqdm bar per unsteady case."""
-
-    def __init__(self, label: str):
-        from tqdm import tqdm
-
-        self.tqdm, self.label, self.bar = tqdm, label, None
-
-    def __call__(self, t, t_end):
-        if self.bar is None:
-            self.bar = self.tqdm(total=t_end, desc=self.label, unit="s", file=sys.stderr)
-        self.bar.n = min(t, t_end)
-        self.bar.refresh()
-
-    def close(self):
-        if self.bar is not None:
-            self.bar.close()
 
 
 def print_table(rows: list[dict], out=sys.stdout) -> None:

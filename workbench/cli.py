@@ -15,6 +15,7 @@ from pathlib import Path
 
 from .errors import InputError, NumericalError
 from .parallel import threads
+from .progress import TimeBar
 
 EXIT_OK, EXIT_INPUT, EXIT_NUMERICAL = 0, 2, 3
 
@@ -39,30 +40,6 @@ def _parse_sets(items: list[str]) -> dict[str, str]:
             raise InputError("--set", item, "NAME=VALUE")
         values[name.strip()] = value.strip()
     return values
-
-
-class _ProgressBar:
-    """tqdm bar over simulated time on stderr."""
-
-    def __init__(self, enabled: bool):
-        self.enabled = enabled
-        self.bar = None
-
-    def __call__(self, t: float, t_end: float) -> None:
-        if not self.enabled:
-            return
-        if self.bar is None:
-            from tqdm import tqdm
-
-            self.bar = tqdm(total=t_end, unit="s", file=sys.stderr, desc="simulated time",
-                            bar_format="{l_bar}{bar}| {n:.4g}/{total:.4g} s "
-                                       "[{elapsed}<{remaining}]")
-        self.bar.n = min(t, t_end)
-        self.bar.refresh()
-
-    def close(self) -> None:
-        if self.bar is not None:
-            self.bar.close()
 
 
 def _fmt(v) -> str:
@@ -119,7 +96,7 @@ def cmd_run(args) -> int:
     scene = _scene(args.scene)
     config = scene.make_config(_parse_sets(args.set))
     out_dir = Path(args.out) if args.out else None
-    bar = _ProgressBar(enabled=not args.quiet)
+    bar = TimeBar(enabled=not args.quiet)
     try:
         with threads(args.threads):
             result = scene.run(config, progress=bar, out_dir=out_dir)
