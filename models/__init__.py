@@ -10,7 +10,7 @@ import importlib
 
 from workbench.scene import Scene
 
-_MODULES = ("turek_hron", "robotic_fish")
+_MODULES = ("turek_hron", "robotic_fish", "pneunet")
 
 
 def _load() -> dict[str, Scene]:

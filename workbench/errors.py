@@ -106,3 +106,12 @@ class DegenerateMesh(NumericalError):
     """The ALE mesh map folded: det(F) of the mesh deformation fell below a threshold."""
 
     reason = "degenerate_mesh"
+
+
+class ContactRequired(NumericalError):
+    """Two solid surfaces met (or passed through each other): the run needs contact.
+
+    ``details`` name the pair of boundaries, the gap (m) and where it is.
+    """
+
+    reason = "contact_required"

@@ -21,7 +21,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from ngsolve import CoefficientFunction, Det, Id, InnerProduct, Inv, Trace, log
+from ngsolve import CoefficientFunction, Det, Id, InnerProduct, Inv, OuterProduct, Trace, log
 
 from .kinematics import green_lagrange
 
@@ -167,3 +167,46 @@ class OrthotropicSVK:
                     W = W + 0.5 * C[i][j] * e[i] * e[j]
         return W
 
+
+
+@dataclass(frozen=True)
+class Membrane:
+    """A thin stiff layer carried as a membrane on a (possibly internal) boundary.
+
+    St. Venant-Kirchhoff in plane stress, per unit reference area:
+    ``W = t (mu E_s : E_s + lambda_s / 2 tr(E_s)^2)``, ``lambda_s = 2 mu lambda /
+    (lambda + 2 mu)``, with the membrane strain ``E_s = (P C_s P - P) / 2`` of
+    the surface deformation gradient ``F_s`` (``C_s = F_s^T F_s``,
+    ``P = I - N N^T``).  On a 2D mesh the boundary is a line and the layer a
+    plate in cylindrical bending: ``W = t E / (2 (1 - nu^2)) E_tt^2``.  The
+    layer's own bending stiffness (order t^3) is left out: meant for layers
+    far thinner than the solid they sit in.
+
+    Attributes
+    ----------
+    E, nu:
+        Young's modulus (Pa) and Poisson's ratio.
+    thickness:
+        Layer thickness t (m).
+    rho:
+        Density (kg/m^3); the layer's mass per area is ``rho t``.
+    """
+
+    E: float
+    nu: float
+    thickness: float
+    rho: float = 0.0
+
+    def energy(self, Fs, N):
+        """Membrane energy per unit reference area of the surface deformation gradient."""
+        dim = Fs.dims[0]
+        P = Id(dim) - OuterProduct(N, N)
+        Es = 0.5 * (P * Fs.trans * Fs * P - P)
+        mu, lam = lame(self.E, self.nu)
+        lam_s = 2 * mu * lam / (lam + 2 * mu)
+        return self.thickness * (mu * InnerProduct(Es, Es) + 0.5 * lam_s * Trace(Es) ** 2)
+
+    @property
+    def mass_per_area(self) -> float:
+        """rho t (kg/m^2)."""
+        return self.rho * self.thickness

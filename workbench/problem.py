@@ -39,18 +39,20 @@ from ngsolve import (
     LinearForm,
     Parameter,
     VectorH1,
+    ds,
     dx,
     x,
     y,
     z,
 )
 
+from . import compiling
 from . import fluid as fl
 from . import solid as so
 from .compiling import compile_cf
 from .errors import DegenerateMesh
 from .extension import get_extension
-from .kinematics import MeshMap
+from .kinematics import MeshMap, outward_normal
 from .linalg import direct_solver
 from .newton import Newton, NewtonSettings
 
@@ -78,19 +80,30 @@ class BoundaryConditions:
     forces:
         Name to boundary regex: the fluid force on those boundaries is
         computed from the residual after every step (``<name>_x``, ...).
+    pressure:
+        Boundary regex to a prescribed pressure (Pa) as a function of the
+        time Parameter: the fluid's traction there is ``-P n`` (an open inlet
+        or outlet driven by a pressure; ``P = 0`` is do-nothing).  Implicit
+        like the pressure; the current normal and area follow the mesh map.
     """
 
     velocity_dirichlet: str = ""
     displacement_dirichlet: str = ""
     velocity: Mapping[str, VelocityBC] | None = None
     forces: Mapping[str, str] | None = None
+    pressure: Mapping[str, Callable[[Parameter], CoefficientFunction]] | None = None
 
 
 class _Terms:
-    """Integrands gathered per region, added to a form as one compiled sum per region."""
+    """Integrands gathered per region, added to a form as one compiled sum per region.
 
-    def __init__(self):
+    Volume regions (materials) by default; ``boundary=True`` gathers boundary
+    integrands (regions are boundary names).
+    """
+
+    def __init__(self, boundary: bool = False):
         self.terms: dict[str, list] = {}
+        self.boundary = boundary
 
     def add(self, region: str, expr) -> None:
         self.terms.setdefault(region, []).append(expr)
@@ -100,7 +113,9 @@ class _Terms:
             total = exprs[0]
             for e in exprs[1:]:
                 total = total + e
-            form += compile_cf(total, real, maxderiv) * dx(definedon=mesh.Materials(region))
+            measure = (ds(definedon=mesh.Boundaries(region)) if self.boundary
+                       else dx(definedon=mesh.Materials(region)))
+            form += compile_cf(total, real, maxderiv) * measure
         return form
 
 
@@ -136,7 +151,12 @@ class MonolithicProblem:
     realcompile:
         Compile the integrands to C++ (:mod:`workbench.compiling`): several
         times faster residuals and Jacobians for a compilation when the
-        problem is built; :func:`workbench.compiling.wanted` tells when it pays.
+        problem is built.  ``None`` (default) decides by the work expected,
+        ``expected_solves`` linear solves of ``ndof`` unknowns
+        (:func:`workbench.compiling.wanted`).
+    expected_solves:
+        Newton iterations the run is expected to take in all (steps times
+        iterations per step); only used when ``realcompile`` is ``None``.
     """
 
     def __init__(self, mesh, *, order: int, fluid: fl.FluidModel | None = None,
@@ -144,7 +164,8 @@ class MonolithicProblem:
                  steady: bool = False, extension: str = "harmonic_meshdep",
                  mesh_motion: Callable[[Parameter], CoefficientFunction] | None = None,
                  newton: NewtonSettings | None = None, min_mesh_jacobian: float = 0.05,
-                 solver: str | None = None, realcompile: bool = False):
+                 solver: str | None = None, realcompile: bool | None = None,
+                 expected_solves: float = 0.0):
         if fluid is None and solid is None:
             raise ValueError("a problem needs a fluid, a solid or both")
         if order < 2:
@@ -158,7 +179,6 @@ class MonolithicProblem:
         self.dim = mesh.dim
         self.min_mesh_jacobian = min_mesh_jacobian
         self.solver = solver or direct_solver()
-        self.realcompile = realcompile
 
         self.has_v = fluid is not None or not steady
         self.has_p = fluid is not None
@@ -172,6 +192,8 @@ class MonolithicProblem:
         self.load = Parameter(1.0)  # continuation factor of the loads in steady solves
 
         self._build_spaces()
+        self.realcompile = (compiling.wanted(self.X.ndof * expected_solves)
+                            if realcompile is None else realcompile)
         self.mesh_motion = mesh_motion
         if mesh_motion is not None:
             Dm = VectorH1(mesh, order=order)
@@ -239,6 +261,7 @@ class MonolithicProblem:
         v0, d0 = old.get("v"), old.get("d")
         th, dt = self.theta, self.dt
         a, b, af = _Terms(), _Terms(), _Terms()
+        a_s, b_s, af_s = _Terms(True), _Terms(True), _Terms(True)  # boundary integrands
 
         if self.fluid is not None:
             m = self.fluid
@@ -266,6 +289,12 @@ class MonolithicProblem:
                       + th * fl.momentum(m, v, w, kin) + fl.pressure_term(p, w, JFinv))
                 b.add(rf, (1 - th) * fl.momentum(m, v0, w, kin0))
                 af.add(rf, fl.time_derivative(m, v, v0, w, dt, kin.J, mesh_now) + mom)
+            for regex, pressure in (self.bcs.pressure or {}).items():
+                P = pressure(self.time)
+                N = outward_normal(self.mesh, regex, rf)
+                term = so.follower_pressure(P, d, w, self.dim, N)
+                a_s.add(regex, self.load * term if self.steady else term)
+                af_s.add(regex, term)
             if extension is not None:
                 a.add(rf, extension(d, zt, self.mesh))
             f = so.time_function(m.body_force)
@@ -306,6 +335,9 @@ class MonolithicProblem:
                         b.add(rs, -(th * so.body_force(mat, g(self.time), w)
                                     + (1 - th) * so.body_force(mat, g(self.time_old), w)))
 
+        if self.solid is not None:
+            self._solid_surface_terms(a_s, b_s, trial, test, old)
+
         self.pair_loads = None
         if self.solid is not None and self.solid.pair_forces:
             self.pair_loads = so.PairForceLoads(self.mesh, self.solid.pair_forces, self.dim)
@@ -320,10 +352,47 @@ class MonolithicProblem:
                     b.add(region, -(th * f + (1 - th) * prev[region]))
 
         real = self.realcompile
-        self.a = a.into(BilinearForm(self.X), self.mesh, real, maxderiv=1)
-        self.b = b.into(LinearForm(self.X), self.mesh, real, maxderiv=0)
-        self.force_form = (af.into(BilinearForm(self.X), self.mesh, real, maxderiv=0)
-                           if af.terms else None)
+        self.a = a_s.into(a.into(BilinearForm(self.X), self.mesh, real, maxderiv=1), self.mesh,
+                          real, maxderiv=1)
+        self.b = b_s.into(b.into(LinearForm(self.X), self.mesh, real, maxderiv=0), self.mesh,
+                          real, maxderiv=0)
+        self.force_form = (af_s.into(af.into(BilinearForm(self.X), self.mesh, real, maxderiv=0),
+                                     self.mesh, real, maxderiv=0) if af.terms else None)
+
+    def _solid_surface_terms(self, a_s, b_s, trial, test, old) -> None:
+        """Follower pressures and membrane layers on the solid's boundaries.
+
+        Weighted like the elastic stress: theta at the new level, 1 - theta
+        at the old one; steady solves scale the pressure by the load factor.
+        """
+        s, th, dt = self.solid, self.theta, self.dt
+        d, zt, w, v = trial["d"], test["d"], test.get("v"), trial.get("v")
+        d0, v0 = old["d"], old.get("v")
+        ws = w if self.has_v else zt
+        g = so.time_function(s.body_force)
+        for regex, pressure in s.pressure.items():
+            N = outward_normal(self.mesh, regex, s.region)
+            if self.steady:
+                a_s.add(regex, self.load * so.follower_pressure(pressure(self.time), d, ws,
+                                                                 self.dim, N))
+            else:
+                a_s.add(regex, th * so.follower_pressure(pressure(self.time), d, w, self.dim,
+                                                         N))
+                b_s.add(regex, (1 - th) * so.follower_pressure(pressure(self.time_old), d0, w,
+                                                               self.dim, N))
+        for regex, mem in s.membranes.items():
+            rho_t = mem.mass_per_area
+            if self.steady:
+                a_s.add(regex, so.membrane_stress_power(mem, d, ws, self.dim))
+                if g is not None and rho_t:
+                    b_s.add(regex, -self.load * rho_t * InnerProduct(g(self.time), ws))
+            else:
+                a_s.add(regex, rho_t * InnerProduct(v - v0, w) / dt
+                        + th * so.membrane_stress_power(mem, d, w, self.dim))
+                b_s.add(regex, (1 - th) * so.membrane_stress_power(mem, d0, w, self.dim))
+                if g is not None and rho_t:
+                    b_s.add(regex, -rho_t * InnerProduct(th * g(self.time)
+                                                         + (1 - th) * g(self.time_old), w))
 
     # ---------------------------------------------------------- force probes
     def _build_force_probes(self) -> None:

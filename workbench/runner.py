@@ -105,13 +105,18 @@ class Recorder:
 
 def finish_run(rec: Recorder, config, record: Callable[[int, float], None],
                quantities: Callable[[dict[str, np.ndarray]], dict[str, float]],
-               progress=None, reference: dict[str, float] | None = None) -> Result:
+               progress=None, reference: dict[str, float] | None = None,
+               initial: Callable[[SolveLog], None] | None = None) -> Result:
     """Solve the recorder's problem according to ``config`` and assemble the Result.
 
     ``config`` provides ``steady``, and for unsteady runs ``time_step``,
     ``t_end``, ``time_scheme`` and ``theta_shift``.  ``record(step, t)`` is
     called for the initial state (unsteady runs) and after every step;
     ``quantities(series)`` turns the series into the headline scalars.
+    ``initial(log)`` (unsteady runs) computes the initial state before it is
+    recorded -- e.g. a static preload step -- inside the timed and guarded
+    part of the run: its solver work counts in ``log`` and a numerical
+    failure there is reported like one of the time loop.
     """
     problem = rec.problem
     log = SolveLog()
@@ -140,6 +145,8 @@ def finish_run(rec: Recorder, config, record: Callable[[int, float], None],
             solve_steady(problem, log)
             record(0, 0.0)
         else:
+            if initial is not None:
+                initial(log)
             record_with_solver(0, 0.0)
             loop = TimeLoop(dt=config.time_step, t_end=config.t_end,
                             scheme=config.time_scheme, shift=config.theta_shift, log=log)

@@ -10,6 +10,17 @@ towards each other -- muscles, tendons, cables that are not meshed.  Their
 direction follows the deformation: it is the line between the two regions'
 current centroids, taken from the state at the start of each time step
 (lagged by one step; steady solves take it from the state they start from).
+
+Surface loads and layers live on boundaries of the solid:
+
+* ``pressure``: a follower pressure ``p(t)`` on boundaries (a gas in a
+  cavity, an inflated chamber) acting along the current normal on the
+  current area, ``-p cof(F) N`` per reference area; ``N`` is the outward
+  normal of the solid.  The load depends on ``d`` and enters the Jacobian.
+* ``membranes``: a thin stiff layer (paper, fabric, a foil) on a boundary or
+  an internal interface between solid regions, as a
+  :class:`~workbench.materials.Membrane` energy on the surface deformation
+  gradient, with its mass in the inertia and the body force.
 """
 
 from __future__ import annotations
@@ -20,11 +31,14 @@ from dataclasses import dataclass, field
 import numpy as np
 from ngsolve import CoefficientFunction, Grad, InnerProduct
 
-from .kinematics import deformation_gradient
+from .kinematics import area_vector, deformation_gradient, surface_deformation_gradient
 from .materials import first_piola
 
 #: An active strain as a function of a time CoefficientFunction (an NGSolve Parameter).
 ActiveStrain = Callable[[object], CoefficientFunction]
+
+#: A pressure (Pa) as a function of the time Parameter returning a scalar CoefficientFunction.
+PressureLoad = Callable[[object], CoefficientFunction]
 
 
 @dataclass(frozen=True)
@@ -66,12 +80,19 @@ class SolidModel:
         strain (a dim x dim CoefficientFunction); regions not listed are passive.
     pair_forces:
         :class:`PairForce` loads between attachment regions.
+    pressure:
+        Boundary regex to a follower pressure (Pa) as a function of time
+        (:func:`follower_pressure`), positive pushing into the solid.
+    membranes:
+        Boundary regex to a :class:`~workbench.materials.Membrane` layer.
     """
 
     materials: Mapping[str, object]
     body_force: tuple[float, ...] | Callable | None = None
     active_strain: Mapping[str, ActiveStrain] = field(default_factory=dict)
     pair_forces: tuple[PairForce, ...] = ()
+    pressure: Mapping[str, PressureLoad] = field(default_factory=dict)
+    membranes: Mapping[str, object] = field(default_factory=dict)
 
     @property
     def region(self) -> str:
@@ -82,6 +103,28 @@ class SolidModel:
 def stress_power(material, d, w, E_active=None):
     """P(F(d)) : grad w."""
     return InnerProduct(first_piola(material, deformation_gradient(d), E_active), Grad(w))
+
+
+def follower_pressure(p, d, w, dim: int, N=None):
+    """p cof(F) N . w per reference area: the residual of a pressure p on a boundary.
+
+    ``-p n da`` is the traction of a pressure acting on a surface with
+    outward normal ``n``; moved to the residual side it is ``+p cof(F) N . w
+    dA`` (Nanson).  ``d`` None means the identity map (a fixed boundary).
+    ``N`` is the outward reference normal (:func:`workbench.kinematics.outward_normal`;
+    default the mesh's boundary normal, outward on the mesh's outer boundary).
+    Serves the solid's follower loads and the fluid's pressure boundaries.
+    """
+    return p * InnerProduct(area_vector(d, dim, N), w)
+
+
+def membrane_stress_power(membrane, d, w, dim: int):
+    """dW_m/dF_s : grad_s w, the membrane's internal virtual work per reference area."""
+    from ngsolve import specialcf
+
+    Fs = surface_deformation_gradient(d).MakeVariable()
+    N = specialcf.normal(dim)
+    return InnerProduct(membrane.energy(Fs, N).Diff(Fs), Grad(w).Trace())
 
 
 def body_force(material, accel, w):

@@ -1,0 +1,713 @@
+"""Scene ``pneunet``: a PneuNets soft pneumatic bending actuator with the air inside.
+
+Maruthavanan, Seibel, Schlattmann (2021), Actuators 10(7), 163: eleven
+silicone chambers on a base with an inextensible paper layer, pressurised
+through an inlet tube above the first chamber; the chambers are connected
+by a flow channel.  The air is an incompressible laminar fluid inside the
+cavity network, coupled monolithically (ALE) to the silicone; the FEM
+baseline replaces the air by a uniform pressure on the cavity walls.
+
+Axes (SI units): x along the actuator (first chamber at x = 0), y up
+(gravity -y), z the depth (3D).  Dimensions (mm): chambers 8 wide, 15 high,
+2 apart; side walls 1, top walls 2; base two 2 mm silicone layers with the
+0.1 mm paper between them (y = 2 mm); channel 2 x 2; inlet tube 2 wide
+(3D: 2 diameter) through the top wall of the first chamber.
+
+Variants (``variant``):
+
+* ``chamber2d`` -- the paper's 2D warm-up: one chamber on its base,
+  symmetric about its vertical axis, both outer edges of the solid (x = 0
+  and x = 8 mm, over the whole height) clamped, the inlet on the axis.  The
+  inlet tube cuts the top wall into two halves held by the side walls; the
+  "tip" is the free corner of the left half at the inlet (its rise is
+  ``tip_dy``), and ``wall_outward`` the mean displacement of the cavity
+  walls away from the cavity.
+* ``section2d`` (default) -- a plane-strain section of the whole actuator
+  through the channel.  *Assumption*: the channel runs along the bottom of
+  the chamber layer, on the base, through the side walls, under a 1 mm roof
+  (``channel_roof``) in the gaps between chambers.  In a plane section a
+  channel through all chambers separates the chamber layer from the base
+  except at the two ends (first chamber's left wall, last chamber's right
+  wall) -- in 3D the walls are joined to the base beside the channel.  The
+  section therefore bends more than the actuator; it is the 2D model of the
+  air path, not a substitute for ``full3d``.
+* ``full3d`` -- the actuator in 3D, depth 15 mm (``depth``, *assumption*),
+  chamber walls 1 mm on all four sides, the channel 2 x 2 mm on the
+  mid-plane with 1 mm walls around it between chambers, the inlet a 2 mm
+  cylinder.
+
+Fixed: the first chamber's left and top faces (the left face over the whole
+height, base included).  The inlet is the upper end of the tube through the
+first chamber's top wall; the pressure P(t) = peak_pressure min(t /
+ramp_time, 1) is prescribed there (the air flows in freely).
+
+Models (``model``):
+
+* ``fsi``: air (density 1.204 kg/m^3, viscosity 1.81e-5 Pa s),
+  incompressible Navier-Stokes on the moving cavity mesh, no slip on the
+  walls (the velocity is one field over air and silicone), monolithic with
+  the silicone and the harmonic mesh extension.  The air pressure is split
+  as p = P(t) + p_dyn: the uniform part P acts on the cavity walls as the
+  follower pressure of the FEM baseline -- exactly, because
+  int P cof(F) : grad w = oint P cof(F) N . w (the Piola identity holds for
+  the discrete mesh map too) -- and the unknown is p_dyn, with a do-nothing
+  inlet.  Solving for the full pressure instead (50 kPa carried by air
+  whose viscous and inertial terms are of order mPa) leaves the direct
+  solver a pressure it must resolve to 1e-8 relative to get the velocity
+  right; it does not (Newton stalls with spurious inlet velocities of
+  hundreds of m/s), while p_dyn is of the size of the flow itself.
+  ``dP_*`` = P - mean(P + p_dyn) = -mean(p_dyn).
+* ``fem``: silicone only (the cavities are holes, no fluid assembled), the
+  follower pressure P(t) on every cavity wall.
+
+Run: a static step under gravity (and P = 0), then the pressurisation from
+t = 0 to ``ramp_time`` (+ ``hold_time``) in ``steps`` implicit steps.
+
+Silicone (Elastosil M4601): Yeoh, C1 = 0.11 MPa, C2 = 0.02 MPa, C3 = 0,
+1130 kg/m^3, with the volumetric term kappa/2 (J - 1)^2 on the isochoric
+I1bar.  *Formulation*: pure displacement, Lagrange elements of order
+``order`` (default 2), bulk modulus ``bulk_modulus`` (default 22 MPa = 100
+times the initial shear modulus 2 C1, Poisson's ratio 0.495).  Quadratic
+and higher triangles and tetrahedra do not lock at this ratio as linear ones
+do; measured (``docs/pneunet.md``), the chamber2d wall bulge at 50 kPa
+differs by a fraction of a percent between order 2 and order 3.  A
+Taylor-Hood-like mixed u-p form would allow kappa -> infinity; it is not
+needed for a solid that is 0.495, and it would add a pressure field in the
+solid the core does not have.
+
+Paper layer (E = 6.5 GPa, nu = 0.2, 750 kg/m^3, 0.1 mm): a membrane on the
+internal interface between the two base layers
+(:class:`workbench.materials.Membrane`), not a meshed strip: meshing
+0.1 mm would need elements 20 to 40 times smaller than the rest of the base
+(in 3D, prohibitively many); as a membrane it carries its stretching
+stiffness (E t = 6.5e5 N/m, 250 times that of the whole base) and its mass,
+and leaves out only its own bending stiffness E t^3/12 (5e-4 N m), small
+against the bending stiffness of the base and the chamber walls around it.
+
+Contact between neighbouring chamber walls: a gap monitor
+(:class:`workbench.contact.GapMonitor`) watches every pair of facing walls
+(right face of chamber i, left face of chamber i + 1); a run whose walls
+touch stops with :class:`workbench.errors.ContactRequired` naming the time,
+the step, the pair and the gap, with the partial result up to the last
+step before contact.  Penalty contact is not implemented.
+
+Quantities (at the peak pressure, t = ramp_time): ``tip_dx``, ``tip_dy``
+(m, tip displacement), ``tip_dy_gravity`` (m, after the static gravity
+step), ``dP_ave_max``, ``dP_first_max``, ``dP_last_max`` (Pa, largest
+values over the run of P_inlet minus the mean air pressure on all walls /
+the first chamber's walls / the last chamber's walls; 0 in the FEM baseline
+by construction), ``inlet_velocity_max`` (m/s, mean inflow velocity),
+``air_velocity_max`` (m/s, mean speed in the air), ``gap_min`` (m, the
+smallest wall gap, section2d and full3d), ``peak_pressure`` (Pa).  2D
+quantities are per unit depth where that matters (none of the above).
+Series: ``time``, ``inlet_pressure``, ``tip_dx``, ``tip_dy``, ``dP_ave``,
+``dP_first``, ``dP_last``, ``inlet_velocity``, ``air_velocity``, ``gap``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from workbench.errors import InputError
+from workbench.params import as_dict, param
+from workbench.scene import Scene
+
+MM = 1e-3
+
+# ---------------------------------------------------------------- material data
+C1, C2, C3, RHO_SILICONE = 0.11e6, 0.02e6, 0.0, 1130.0
+E_PAPER, NU_PAPER, RHO_PAPER, T_PAPER = 6.5e9, 0.2, 750.0, 0.1 * MM
+RHO_AIR, MU_AIR = 1.204, 1.81e-5
+GRAVITY = 9.81
+
+# --------------------------------------------------------------- dimensions (m)
+CHAMBER_W, CHAMBER_H, CHAMBER_GAP = 8 * MM, 15 * MM, 2 * MM
+SIDE_WALL, TOP_WALL = 1 * MM, 2 * MM
+CHANNEL = 2 * MM
+BASE_LAYER = 2 * MM  # each of the two silicone layers
+INLET_D = 2 * MM
+#: Geometric tolerance (m) of the naming of faces and edges (OCC boxes are padded by 1e-7).
+TOL = 1e-6
+
+VARIANTS = ("chamber2d", "section2d", "full3d")
+
+
+@dataclass(frozen=True)
+class Config:
+    """Parameters of a PneuNets run (SI units)."""
+
+    variant: str = param("section2d", "", "chamber2d: the 2D single chamber; section2d: "
+                         "plane-strain section of the whole actuator; full3d: the actuator "
+                         "in 3D", choices=VARIANTS)
+    model: str = param("fsi", "", "fsi: the air inside, coupled; fem: the silicone only with "
+                       "a uniform pressure on the cavity walls", choices=("fsi", "fem"))
+    ramp_time: float = param(1.0, "s", "the inlet pressure rises linearly from 0 to "
+                             "peak_pressure over this time", min=1e-4, min_exclusive=False,
+                             max=100.0)
+    peak_pressure: float = param(50e3, "Pa", "inlet pressure at the end of the ramp "
+                                 "(gauge)", min=0.0, max=200e3)
+    hold_time: float = param(0.0, "s", "time simulated at the peak pressure after the ramp",
+                             min=0.0, max=100.0)
+    steps: int = param(20, "", "time steps over the ramp (the hold uses the same step)",
+                       min=1, max=100000)
+    chambers: int = param(11, "", "number of chambers (section2d, full3d; chamber2d has "
+                          "one)", min=2, max=11)
+    order: int = param(2, "", "polynomial order k of velocity and displacement (air "
+                       "pressure k-1); the geometry is curved to the same order",
+                       min=2, max=5)
+    h: float = param(0.0, "m", "element size in the silicone; 0 takes 0.5 mm (2D) / 2 mm "
+                     "(3D)", min=0.0, max=0.01)
+    h_air: float = param(0.0, "m", "element size in the air; 0 takes 1 mm (2D) / 3 mm (3D)",
+                         min=0.0, max=0.01)
+    bulk_modulus: float = param(22e6, "Pa", "bulk modulus kappa of the silicone's volumetric "
+                                "term (100 x the shear modulus 2 C1: Poisson 0.495)",
+                                min=0.0, min_exclusive=True, max=1e10)
+    gravity: bool = param(True, "", "gravity (-y) on the silicone and the paper")
+    depth: float = param(15 * MM, "m", "out-of-plane depth of chambers and base (3D; "
+                         "assumption)", min=5 * MM, max=0.1)
+    channel_roof: float = param(1 * MM, "m", "silicone over (and, in 3D, beside) the "
+                                "channel between chambers (assumption)", min=0.3 * MM,
+                                max=3 * MM)
+    min_gap: float = param(0.0, "m", "the run stops (ContactRequired) when two facing "
+                           "chamber walls come closer than this", min=-1e-3, max=1e-3)
+    time_scheme: str = param("implicit_euler", "", "time discretisation (the ramp is slow "
+                             "against the air's and the silicone's dynamics: implicit Euler "
+                             "damps what the steps cannot resolve)",
+                             choices=("implicit_euler", "crank_nicolson",
+                                      "shifted_crank_nicolson"))
+    theta_shift: float = param(1.0, "1/s", "c of the shifted Crank-Nicolson scheme",
+                               min=0.0)
+    newton_rtol: float = param(1e-8, "", "Newton tolerance: residual reduction per solve",
+                               min=0.0, min_exclusive=True, max=1e-2)
+    newton_step_rtol: float = param(1e-6, "", "Newton tolerance of later time steps "
+                                    "(from the extrapolated start)", min=0.0,
+                                    min_exclusive=True, max=0.1)
+    newton_max_iterations: int = param(30, "", "Newton iteration limit per solve", min=1,
+                                       max=1000)
+    vtk: bool = param(False, "", "write fields to VTK (.vtu + .pvd) in the output directory")
+    vtk_every: int = param(1, "", "write VTK every n-th time step", min=1)
+
+    steady = False
+
+    @property
+    def dim(self) -> int:
+        return 3 if self.variant == "full3d" else 2
+
+    @property
+    def n_chambers(self) -> int:
+        return 1 if self.variant == "chamber2d" else self.chambers
+
+    @property
+    def time_step(self) -> float:
+        return self.ramp_time / self.steps
+
+    @property
+    def t_end(self) -> float:
+        return self.ramp_time + self.hold_time
+
+    @property
+    def h_solid(self) -> float:
+        return self.h or (0.5 * MM if self.dim == 2 else 2 * MM)
+
+    @property
+    def h_fluid(self) -> float:
+        return self.h_air or (1 * MM if self.dim == 2 else 3 * MM)
+
+    def check(self) -> None:
+        if self.channel_roof + CHANNEL > CHAMBER_H - TOP_WALL - 1 * MM:
+            raise InputError("channel_roof", self.channel_roof,
+                             "a roof leaving at least 1 mm of wall above the channel")
+        if self.dim == 3 and CHANNEL + 2 * self.channel_roof > self.depth - 2 * SIDE_WALL:
+            raise InputError("channel_roof", self.channel_roof,
+                             f"a channel with its walls inside the depth {self.depth}")
+        if self.hold_time > 0 and self.hold_time < self.time_step:
+            raise InputError("hold_time", self.hold_time,
+                             f"0 or at least one time step ({self.time_step:g} s)")
+
+
+def inlet_pressure(config: Config, t):
+    """P(t) = peak min(t / ramp, 1): a float for a float, a CoefficientFunction for a Parameter."""
+    if isinstance(t, (int, float)):
+        return config.peak_pressure * min(max(t, 0.0) / config.ramp_time, 1.0)
+    from ngsolve import IfPos
+
+    s = t / config.ramp_time
+    return config.peak_pressure * IfPos(s - 1.0, 1.0, s)
+
+
+# ------------------------------------------------------------------ geometry
+@dataclass(frozen=True)
+class Layout:
+    """Coordinates (m) of the actuator's parts for ``n`` chambers."""
+
+    n: int
+    roof: float
+    depth: float = 15 * MM
+
+    @property
+    def pitch(self) -> float:
+        return CHAMBER_W + CHAMBER_GAP
+
+    @property
+    def length(self) -> float:
+        return self.n * CHAMBER_W + (self.n - 1) * CHAMBER_GAP
+
+    @property
+    def y0(self) -> float:
+        """Top of the base = bottom of the chambers."""
+        return 2 * BASE_LAYER
+
+    @property
+    def y_top(self) -> float:
+        return self.y0 + CHAMBER_H
+
+    def chamber_x(self, i: int) -> tuple[float, float]:
+        """Outer x-range of chamber i (0-based)."""
+        return i * self.pitch, i * self.pitch + CHAMBER_W
+
+    def cavity(self, i: int) -> tuple[float, float, float, float]:
+        x0, x1 = self.chamber_x(i)
+        return x0 + SIDE_WALL, x1 - SIDE_WALL, self.y0, self.y_top - TOP_WALL
+
+    def channel(self, i: int) -> tuple[float, float, float, float]:
+        """The channel from chamber i to i + 1."""
+        x1 = self.chamber_x(i)[1]
+        return x1 - SIDE_WALL, x1 + CHAMBER_GAP + SIDE_WALL, self.y0, self.y0 + CHANNEL
+
+    @property
+    def inlet_x(self) -> float:
+        return 0.5 * CHAMBER_W
+
+
+def layout(config: Config) -> Layout:
+    return Layout(config.n_chambers, config.channel_roof, config.depth)
+
+
+def _close(a: float, b: float) -> bool:
+    return abs(a - b) < TOL
+
+
+def _rect(x0, x1, y0, y1):
+    from netgen.occ import MoveTo
+
+    return MoveTo(x0, y0).Rectangle(x1 - x0, y1 - y0).Face()
+
+
+def geometry_2d(config: Config, with_air: bool):
+    """The 2D OCC geometry: faces ``silicone`` (and ``air``), edges named as in
+    :func:`name_boundaries_2d`."""
+    g = layout(config)
+    L = g.length
+    lower = _rect(0, L, 0, BASE_LAYER)
+    top = _rect(0, L, BASE_LAYER, g.y0)
+    for i in range(g.n):
+        x0, x1 = g.chamber_x(i)
+        top = top + _rect(x0, x1, g.y0, g.y_top)
+        if i < g.n - 1:
+            c = g.channel(i)
+            top = top + _rect(x1, x1 + CHAMBER_GAP, g.y0, c[3] + g.roof)
+    r = 0.5 * INLET_D
+    parts = [_rect(*g.cavity(i)) for i in range(g.n)]
+    parts += [_rect(*g.channel(i)) for i in range(g.n - 1)]
+    parts.append(_rect(g.inlet_x - r, g.inlet_x + r, g.cavity(0)[3], g.y_top))
+    shape = _glue_with_air(config, lower, top, parts, with_air, 2)
+    name_boundaries_2d(config, shape)
+    return shape
+
+
+def _glue_with_air(config: Config, lower, top, parts, with_air: bool, dim: int):
+    """Cut the cavity network ``parts`` out of the chamber layer ``top``; glue the base,
+    the chamber layer and (``with_air``) the air parts into one conforming shape."""
+    from netgen.occ import Glue
+
+    hole = parts[0]
+    for p in parts[1:]:
+        hole = hole + p
+    top = top - hole
+
+    def regions(shape):
+        return shape.faces if dim == 2 else shape.solids
+
+    for s in (lower, top):
+        regions(s).name = "silicone"
+        regions(s).maxh = config.h_solid
+    shapes = [lower, top]
+    if with_air:
+        for p in parts:
+            regions(p).name = "air"
+            regions(p).maxh = config.h_fluid
+        shapes += parts
+    return Glue(shapes)
+
+
+def _edge_box(e):
+    (x0, y0, _), (x1, y1, _) = e.bounding_box
+    return x0, x1, y0, y1
+
+
+def _on_rect_side(box, rect) -> bool:
+    """Whether an edge (bounding box) lies on a side of the rectangle ``rect``."""
+    x0, x1, y0, y1 = box
+    a0, a1, b0, b1 = rect
+    tol = TOL
+    inside_x = x0 >= a0 - tol and x1 <= a1 + tol
+    inside_y = y0 >= b0 - tol and y1 <= b1 + tol
+    on_x = _close(x0, x1) and (_close(x0, a0) or _close(x0, a1))
+    on_y = _close(y0, y1) and (_close(y0, b0) or _close(y0, b1))
+    return inside_x and inside_y and (on_x or on_y)
+
+
+def _inside(box, rect) -> bool:
+    """Whether the edge's midpoint lies strictly inside ``rect``."""
+    x0, x1, y0, y1 = box
+    cx, cy = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+    a0, a1, b0, b1 = rect
+    tol = TOL
+    return a0 + tol < cx < a1 - tol and b0 + tol < cy < b1 - tol
+
+
+def _air_wall_name(g: Layout, k: int, in_top_face: bool) -> str:
+    """Name of a wall of air part k (cavities, then channels, then the inlet tube)."""
+    if k < g.n:
+        return f"chamber{k + 1}"
+    if k < 2 * g.n - 1:
+        return "channel"
+    return "inlet" if in_top_face else "inlet_wall"
+
+
+def name_boundaries_2d(config: Config, shape) -> None:
+    """Name every edge by where it is.
+
+    ``chamber<i>`` (1-based) the walls of cavity i, ``channel`` the channel
+    walls, ``inlet_wall`` the tube through the top wall, ``inlet`` its end in
+    the top face, ``air_internal`` edges between air parts,
+    ``paper`` the base's mid-line, ``clamp`` the fixed faces, ``gap<i>a`` /
+    ``gap<i>b`` the outer faces of chamber i's right / chamber i+1's left
+    wall, ``outer`` the rest of the silicone's outside.
+    """
+    g = layout(config)
+    r = 0.5 * INLET_D
+    cavities = [g.cavity(i) for i in range(g.n)]
+    channels = [g.channel(i) for i in range(g.n - 1)]
+    tube_in = (g.inlet_x - r, g.inlet_x + r, cavities[0][3], g.y_top)
+    air = cavities + channels + [tube_in]
+    for e in shape.edges:
+        box = _edge_box(e)
+        x0, x1, y0, y1 = box
+        cx, cy = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+        name = None
+        hits = [k for k, a in enumerate(air) if _on_rect_side(box, a)]
+        if len(hits) > 1 or any(_inside(box, a) for a in air):
+            name = "air_internal"
+        elif hits:
+            name = _air_wall_name(g, hits[0], _close(y0, y1) and _close(cy, g.y_top))
+        elif _close(y0, y1) and _close(cy, BASE_LAYER):
+            name = "paper"
+        elif config.variant == "chamber2d":
+            name = "clamp" if (_close(x0, x1) and (_close(cx, 0.0) or _close(cx, g.length))
+                               ) else "outer"
+        elif _close(x0, x1) and _close(cx, 0.0):
+            name = "clamp"
+        elif _close(y0, y1) and _close(cy, g.y_top) and x1 <= CHAMBER_W + TOL:
+            name = "clamp"
+        elif _close(x0, x1):
+            name = "outer"
+            for i in range(g.n - 1):
+                right = g.chamber_x(i)[1]
+                if _close(cx, right) and cy > g.y0:
+                    name = f"gap{i + 1}a"
+                elif _close(cx, right + CHAMBER_GAP) and cy > g.y0:
+                    name = f"gap{i + 1}b"
+        else:
+            name = "outer"
+        e.name = name
+
+
+def geometry_3d(config: Config, with_air: bool):
+    """The 3D OCC geometry (solids ``silicone`` and ``air``), faces named as in 2D."""
+    from netgen.occ import Box, Cylinder, Pnt, Y
+
+    g = layout(config)
+    L, D = g.length, g.depth
+    zc = 0.5 * D
+    lower = Box(Pnt(0, 0, 0), Pnt(L, BASE_LAYER, D))
+    top = Box(Pnt(0, BASE_LAYER, 0), Pnt(L, g.y0, D))
+    hw = 0.5 * CHANNEL + g.roof
+    for i in range(g.n):
+        x0, x1 = g.chamber_x(i)
+        top = top + Box(Pnt(x0, g.y0, 0), Pnt(x1, g.y_top, D))
+        if i < g.n - 1:
+            c = g.channel(i)
+            top = top + Box(Pnt(x1, g.y0, zc - hw), Pnt(x1 + CHAMBER_GAP, c[3] + g.roof,
+                                                         zc + hw))
+    r = 0.5 * INLET_D
+    parts = []
+    for i in range(g.n):
+        a0, a1, b0, b1 = g.cavity(i)
+        parts.append(Box(Pnt(a0, b0, SIDE_WALL), Pnt(a1, b1, D - SIDE_WALL)))
+    for i in range(g.n - 1):
+        a0, a1, b0, b1 = g.channel(i)
+        parts.append(Box(Pnt(a0, b0, zc - 0.5 * CHANNEL), Pnt(a1, b1, zc + 0.5 * CHANNEL)))
+    b1 = g.cavity(0)[3]
+    parts.append(Cylinder(Pnt(g.inlet_x, b1, zc), Y, r, g.y_top - b1))
+    shape = _glue_with_air(config, lower, top, parts, with_air, 3)
+    name_boundaries_3d(config, shape)
+    return shape
+
+
+def name_boundaries_3d(config: Config, shape) -> None:
+    """Name every face as :func:`name_boundaries_2d` names the 2D edges."""
+    g = layout(config)
+    r = 0.5 * INLET_D
+    D, zc = g.depth, 0.5 * g.depth
+    tol = TOL
+    cav = [g.cavity(i) for i in range(g.n)]
+    chan = [g.channel(i) for i in range(g.n - 1)]
+
+    def in_box(p, a0, a1, b0, b1, c0, c1, strict=False):
+        t = -tol if strict else tol
+        return (a0 - t <= p[0] <= a1 + t and b0 - t <= p[1] <= b1 + t
+                and c0 - t <= p[2] <= c1 + t)
+
+    for f in shape.faces:
+        (x0, y0, z0), (x1, y1, z1) = f.bounding_box
+        c = f.center
+        p = (c.x, c.y, c.z)
+        boxes = [(a0, a1, b0, b1, SIDE_WALL, D - SIDE_WALL) for a0, a1, b0, b1 in cav]
+        boxes += [(a0, a1, b0, b1, zc - 0.5 * CHANNEL, zc + 0.5 * CHANNEL)
+                  for a0, a1, b0, b1 in chan]
+        tube_in = (g.inlet_x - r, g.inlet_x + r, cav[0][3], g.y_top, zc - r, zc + r)
+        on = [k for k, b in enumerate(boxes + [tube_in]) if in_box(p, *b)]
+        inner = [k for k, b in enumerate(boxes + [tube_in]) if in_box(p, *b, strict=True)]
+        flat_x, flat_y = _close(x0, x1), _close(y0, y1)
+        if len(on) > 1 or inner:
+            name = "air_internal"
+        elif on:
+            name = _air_wall_name(g, on[0], flat_y and _close(c.y, g.y_top))
+        elif flat_y and _close(c.y, BASE_LAYER):
+            name = "paper"
+        elif flat_x and _close(c.x, 0.0):
+            name = "clamp"
+        elif flat_y and _close(c.y, g.y_top) and x1 <= CHAMBER_W + tol:
+            name = "clamp"
+        else:
+            name = "outer"
+            if flat_x and c.y > g.y0 + g.roof + CHANNEL + tol:
+                for i in range(g.n - 1):
+                    right = g.chamber_x(i)[1]
+                    if _close(c.x, right):
+                        name = f"gap{i + 1}a"
+                    elif _close(c.x, right + CHAMBER_GAP):
+                        name = f"gap{i + 1}b"
+        f.name = name
+
+
+def make_mesh(config: Config):
+    """The mesh of a run (air meshed only for ``model=fsi``), curved to ``order``."""
+    from netgen.occ import OCCGeometry
+    from ngsolve import Mesh
+
+    fsi = config.model == "fsi"
+    if config.dim == 2:
+        shape = geometry_2d(config, fsi)
+    else:
+        shape = geometry_3d(config, fsi)
+    h = max(config.h_solid, config.h_fluid if fsi else 0.0)
+    mesh = Mesh(OCCGeometry(shape, dim=config.dim).GenerateMesh(maxh=h, grading=0.3))
+    mesh.Curve(config.order)
+    return mesh
+
+
+# --------------------------------------------------------------------- build
+CAVITY_WALLS = "chamber[0-9]+|channel|inlet_wall"
+AIR_WALLS = CAVITY_WALLS
+
+
+def silicone(config: Config):
+    from workbench.materials import Yeoh
+
+    return Yeoh(C1, C2, C3, kappa=config.bulk_modulus, rho=RHO_SILICONE)
+
+
+def paper():
+    from workbench.materials import Membrane
+
+    return Membrane(E_PAPER, NU_PAPER, T_PAPER, RHO_PAPER)
+
+
+def gap_pairs(config: Config) -> dict[str, tuple[str, str]]:
+    """Facing outer walls of neighbouring chambers: ``gap<i>`` -> (chamber i's, i+1's)."""
+    if config.variant == "chamber2d":
+        return {}
+    return {f"gap{i}": (f"gap{i}a", f"gap{i}b") for i in range(1, config.n_chambers)}
+
+
+def build(config: Config, steady: bool = False):
+    """The mesh and the :class:`~workbench.problem.MonolithicProblem` of a run.
+
+    ``steady`` builds the static problem of the gravity step on the same mesh.
+    """
+    mesh = make_mesh(config)
+    return mesh, build_problem(config, mesh, steady)
+
+
+def build_problem(config: Config, mesh, steady: bool = False):
+    from workbench.fluid import FluidModel
+    from workbench.newton import NewtonSettings
+    from workbench.problem import BoundaryConditions, MonolithicProblem
+    from workbench.solid import SolidModel
+
+    dim = config.dim
+    g = (0.0, -GRAVITY) if dim == 2 else (0.0, -GRAVITY, 0.0)
+    body = g if config.gravity else None
+    # FEM: the inlet pressure on the walls.  FSI: the same follower load carries the uniform
+    # part of the air pressure, p = P_inlet(t) + p_dyn (see the module docs)
+    pressure = {CAVITY_WALLS: lambda t: inlet_pressure(config, t)}
+    solid = SolidModel({"silicone": silicone(config)}, body_force=body, pressure=pressure,
+                       membranes={"paper": paper()})
+    fluid = None
+    if config.model == "fsi":
+        fluid = FluidModel(rho=RHO_AIR, nu=MU_AIR / RHO_AIR, region="air")
+        bcs = BoundaryConditions(velocity_dirichlet="clamp", displacement_dirichlet="clamp")
+    else:
+        bcs = BoundaryConditions(velocity_dirichlet="clamp", displacement_dirichlet="clamp")
+    newton = NewtonSettings(rtol=config.newton_rtol, step_rtol=config.newton_step_rtol,
+                            max_iterations=config.newton_max_iterations)
+    return MonolithicProblem(mesh, order=config.order, fluid=fluid, solid=solid, bcs=bcs,
+                             steady=steady, newton=newton)
+
+
+def tip_point(config: Config) -> tuple[float, ...]:
+    """The reference point whose displacement is the 'tip' (see the module docs)."""
+    g = layout(config)
+    if config.variant == "chamber2d":
+        return (g.inlet_x - 0.5 * INLET_D, g.y_top)
+    if config.dim == 2:
+        return (g.length, 0.0)
+    return (g.length, 0.0, 0.5 * g.depth)
+
+
+# ---------------------------------------------------------------------- run
+HEADLINE = ("tip_dx", "tip_dy", "dP_ave_max", "dP_first_max", "dP_last_max")
+
+
+def headline(config: Config) -> tuple[str, ...]:
+    return HEADLINE
+
+
+class _Probes:
+    """Means of the air pressure on wall sets, inflow and air speed, in the current state."""
+
+    def __init__(self, config: Config, problem):
+        from ngsolve import InnerProduct, Integrate, sqrt
+
+        from workbench.kinematics import MeshMap, area_vector, outward_normal
+
+        self.problem, self.mesh = problem, problem.mesh
+        self.fsi = config.model == "fsi"
+        dim = config.dim
+        d, v, p = (problem.component(k) for k in ("d", "v", "p"))
+        walls = self.mesh.Boundaries(CAVITY_WALLS)
+        # out of the cavity = into the silicone
+        self._outward = -InnerProduct(d, outward_normal(self.mesh, CAVITY_WALLS, "silicone"))
+        self._wall_area = Integrate(1.0, self.mesh, definedon=walls)
+        self._integrate = Integrate
+        if not self.fsi:
+            return
+        da = sqrt(InnerProduct(area_vector(d, dim), area_vector(d, dim)))  # current dA / dA0
+        last = f"chamber{config.n_chambers}"
+        self._walls = {"ave": AIR_WALLS, "first": "chamber1", "last": last}
+        self._p, self._da = p, da
+        self._inflow = -InnerProduct(v, area_vector(d, dim))
+        self._inlet_area = Integrate(1.0, self.mesh, definedon=self.mesh.Boundaries("inlet"))
+        J = MeshMap(d, dim).J
+        self._speed = sqrt(InnerProduct(v, v)) * J
+        self._J = J
+
+    def __call__(self, P: float) -> dict[str, float]:
+        integ, mesh = self._integrate, self.mesh
+        out = {"wall_outward": integ(self._outward, mesh,
+                                     definedon=mesh.Boundaries(CAVITY_WALLS)) / self._wall_area}
+        if not self.fsi:
+            out.update(dP_ave=0.0, dP_first=0.0, dP_last=0.0, inlet_velocity=0.0,
+                       air_velocity=0.0)
+            return out
+        for key, regex in self._walls.items():
+            region = mesh.Boundaries(regex)
+            area = integ(self._da, mesh, definedon=region)
+            # the air pressure is P + p_dyn: P - mean pressure = -mean p_dyn
+            out[f"dP_{key}"] = -integ(self._p * self._da, mesh, definedon=region) / area
+        inlet = mesh.Boundaries("inlet")
+        out["inlet_velocity"] = integ(self._inflow, mesh, definedon=inlet) / self._inlet_area
+        air = mesh.Materials("air")
+        out["air_velocity"] = integ(self._speed, mesh, definedon=air) / integ(self._J, mesh,
+                                                                        definedon=air)
+        return out
+
+
+def _copy_state(src, dst) -> None:
+    """Copy the fields the two problems share (same mesh, same spaces)."""
+    for name in dst.fields:
+        a, b = src.component(name), dst.component(name)
+        if a is not None:
+            b.vec.data = a.vec
+
+
+def run(config: Config, progress=None, out_dir=None):
+    """Gravity step, then the pressurisation; returns a :class:`workbench.result.Result`."""
+    from workbench.contact import GapMonitor
+    from workbench.runner import Recorder, finish_run
+    from workbench.timestepping import solve_steady
+
+    mesh, problem = build(config)
+    rec = Recorder(scene="pneunet", params=as_dict(config), problem=problem, out_dir=out_dir,
+                   vtk=config.vtk, vtk_every=config.vtk_every)
+    tip = rec.point(tip_point(config))
+    probes = _Probes(config, problem)
+    pairs = gap_pairs(config)
+    gaps = (GapMonitor(mesh, pairs, "silicone", min_gap=config.min_gap) if pairs
+            else None)
+    gravity_tip = {}
+
+    def initial(log):
+        static = build_problem(config, mesh, steady=True)
+        solve_steady(static, log)
+        _copy_state(static, problem)
+        gravity_tip["dy"] = float(tip(problem.component("d"))[1])
+
+    def record(step: int, t: float) -> None:
+        d = problem.component("d")
+        row = {"time": t, "inlet_pressure": inlet_pressure(config, t)}
+        if gaps is not None:
+            row["gap"] = gaps.check(d, t, step).gap
+        u = tip(d)
+        row.update(tip_dx=u[0], tip_dy=u[1])
+        row.update(probes(row["inlet_pressure"]))
+        rec.add(step, row)
+
+    def quantities(series):
+        t = series["time"]
+        k = int(np.argmin(np.abs(t - config.ramp_time)))
+        out = {"tip_dx": float(series["tip_dx"][k]), "tip_dy": float(series["tip_dy"][k]),
+               "tip_dy_gravity": gravity_tip.get("dy"),
+               "peak_pressure": float(series["inlet_pressure"][k])}
+        for key in ("dP_ave", "dP_first", "dP_last"):
+            out[f"{key}_max"] = float(np.max(series[key]))
+        out["wall_outward"] = float(series["wall_outward"][k])
+        out["inlet_velocity_max"] = float(np.max(series["inlet_velocity"]))
+        out["air_velocity_max"] = float(np.max(series["air_velocity"]))
+        if "gap" in series:
+            out["gap_min"] = float(np.min(series["gap"]))
+        return out
+
+    return finish_run(rec, config, record, quantities, progress=progress, initial=initial)
+
+
+SCENE = Scene(name="pneunet",
+              summary="PneuNets soft pneumatic bending actuator with the air inside "
+                      "(Maruthavanan et al. 2021)",
+              config=Config, run=run, headline=headline,
+              coarse={"variant": "chamber2d", "model": "fsi", "ramp_time": 0.1, "steps": 4,
+                      "h": 0.001, "h_air": 0.002})
