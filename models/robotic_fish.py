@@ -442,7 +442,6 @@ def active_strains(config: Config) -> dict:
 # -------------------------------------------------------------------- build
 def build(config: Config):
     """The mesh and the :class:`~workbench.problem.MonolithicProblem` of a run."""
-    from workbench import compiling
     from workbench.fluid import FluidModel
     from workbench.newton import NewtonSettings
     from workbench.problem import BoundaryConditions, MonolithicProblem
@@ -461,10 +460,11 @@ def build(config: Config):
     newton = NewtonSettings(rtol=config.newton_rtol, step_rtol=config.newton_step_rtol,
                             max_iterations=config.newton_max_iterations,
                             reuse=config.newton_reuse)
-    steps = round(config.t_end / config.time_step)
+    # the stiff laminate takes about five Newton iterations per step (measured 3-8)
+    solves = 5 * round(config.t_end / config.time_step)
     problem = MonolithicProblem(mesh, order=config.order, fluid=fluid, solid=solid, bcs=bcs,
                                 newton=newton, extension=config.extension,
-                                realcompile=compiling.wanted(steps))
+                                expected_solves=solves)
     return mesh, problem
 
 

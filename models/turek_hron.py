@@ -231,7 +231,6 @@ def _inflow(U: float, steady: bool, ramp_time: float = 2.0):
 
 def build(config: Config):
     """The mesh and the :class:`~workbench.problem.MonolithicProblem` of a case."""
-    from workbench import compiling
     from workbench.fluid import FluidModel
     from workbench.materials import StVenantKirchhoff
     from workbench.newton import NewtonSettings
@@ -257,10 +256,11 @@ def build(config: Config):
             forces={"body": "cylinder|interface"})
     newton = NewtonSettings(rtol=config.newton_rtol, step_rtol=config.newton_step_rtol,
                             max_iterations=config.newton_max_iterations)
-    steps = 1 if c.steady else round(config.t_end / config.time_step)
+    # Newton iterations expected: a steady solve about ten, a time step about two
+    solves = 10 if c.steady else 2 * round(config.t_end / config.time_step)
     problem = MonolithicProblem(mesh, order=config.k, fluid=fluid, solid=solid, bcs=bcs,
                                 steady=c.steady, extension=config.mesh_extension,
-                                newton=newton, realcompile=compiling.wanted(steps))
+                                newton=newton, expected_solves=solves)
     return mesh, problem
 
 

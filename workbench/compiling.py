@@ -5,14 +5,15 @@ steps that is still interpreted; ``Compile(realcompile=True)`` writes that list
 as C++, compiles it with ``ngscxx`` and loads it.  Measured on the Turek-Hron
 FSI3 problem (k = 2, 23 397 unknowns, one core): one residual evaluation
 0.099 s -> 0.011 s, one Jacobian assembly 1.38 s -> 0.22 s, for about 45 s of
-compilation when the problem is built (about ten times the cost of a
-time step with interpreted integrands, less on heavier ones).  So the code generation pays
-for runs of a few hundred time steps and more, and costs short ones (tests,
-coarse presets) their run time: :func:`wanted` decides per run.
+compilation when the problem is built: it pays for long runs and costs
+short ones (tests, coarse presets) their run time.
 
+The saving is about 2e-5 s per unknown and Newton iteration (a residual, a
+solve's share of Jacobian refreshes), so the compilation is repaid after
+some 2e6 unknown-iterations; :func:`wanted` compiles from :data:`MIN_WORK`
+(a margin above that: compilation times vary with the machine's load).
 ``FSI_WORKBENCH_COMPILE`` overrides the decision: ``on`` (always, if a
-compiler works), ``off`` (never), ``auto`` (the default: runs of at least
-:data:`MIN_STEPS` solves).
+compiler works), ``off`` (never), ``auto`` (the default).
 """
 
 from __future__ import annotations
@@ -21,8 +22,8 @@ import functools
 import os
 import sys
 
-#: Solves (time steps) from which a run compiles its integrands under ``auto``.
-MIN_STEPS = 200
+#: Unknowns times Newton iterations from which a run compiles its integrands under ``auto``.
+MIN_WORK = 5e6
 
 
 def _put_interpreter_on_path() -> None:
@@ -47,10 +48,10 @@ def available() -> bool:
         return False
 
 
-def wanted(expected_steps: int) -> bool:
-    """Whether a run of ``expected_steps`` solves should compile its integrands."""
+def wanted(work: float) -> bool:
+    """Whether a run of ``work`` unknowns times Newton iterations should compile."""
     mode = os.environ.get("FSI_WORKBENCH_COMPILE", "auto").lower()
-    if mode == "off" or (mode == "auto" and expected_steps < MIN_STEPS):
+    if mode == "off" or (mode == "auto" and work < MIN_WORK):
         return False
     return available()
 

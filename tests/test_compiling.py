@@ -1,0 +1,42 @@
+"""C++-compiled integrands give the same residual and Jacobian as interpreted ones."""
+
+import numpy as np
+import pytest
+
+from workbench import compiling
+
+
+def test_work_threshold_and_override(monkeypatch):
+    monkeypatch.setenv("FSI_WORKBENCH_COMPILE", "auto")
+    assert not compiling.wanted(compiling.MIN_WORK / 10)
+    monkeypatch.setenv("FSI_WORKBENCH_COMPILE", "off")
+    assert not compiling.wanted(1e12)
+
+
+def _residual_and_jacobian(monkeypatch, mode):
+    from ngsolve import CoefficientFunction, x, y
+
+    from models import turek_hron as th
+    from workbench.params import make_config
+
+    monkeypatch.setenv("FSI_WORKBENCH_COMPILE", mode)
+    _, problem = th.build(make_config(th.Config, {"case": "CSM1", "order": 2}))
+    assert problem.realcompile == (mode == "on")
+    gf = problem.gfu
+    gf.components[0].Set(CoefficientFunction((0.01 * x * y, -0.02 * x * x)))
+    r = gf.vec.CreateVector()
+    problem.a.Apply(gf.vec, r)
+    problem.a.AssembleLinearization(gf.vec)
+    jr = gf.vec.CreateVector()
+    jr.data = problem.a.mat * gf.vec
+    return r.FV().NumPy().copy(), jr.FV().NumPy().copy()
+
+
+def test_compiled_residual_and_jacobian_match(monkeypatch):
+    if not compiling.available():
+        pytest.skip("no working C++ compiler for NGSolve's code generation here")
+    r0, j0 = _residual_and_jacobian(monkeypatch, "off")
+    r1, j1 = _residual_and_jacobian(monkeypatch, "on")
+    assert np.linalg.norm(r0) > 0 and np.linalg.norm(j0) > 0
+    assert np.linalg.norm(r1 - r0) <= 1e-10 * np.linalg.norm(r0)
+    assert np.linalg.norm(j1 - j0) <= 1e-10 * np.linalg.norm(j0)
