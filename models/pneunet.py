@@ -84,12 +84,29 @@ stiffness (E t = 6.5e5 N/m, 250 times that of the whole base) and its mass,
 and leaves out only its own bending stiffness E t^3/12 (5e-4 N m), small
 against the bending stiffness of the base and the chamber walls around it.
 
-Contact between neighbouring chamber walls: a gap monitor
-(:class:`workbench.contact.GapMonitor`) watches every pair of facing walls
-(right face of chamber i, left face of chamber i + 1); a run whose walls
-touch stops with :class:`workbench.errors.ContactRequired` naming the time,
-the step, the pair and the gap, with the partial result up to the last
-step before contact.  Penalty contact is not implemented.
+Contact between neighbouring chamber walls (``contact``): frictionless
+penalty contact (:class:`workbench.solid.PenaltyContact`; master the right
+face of chamber i -- the paper's source, the left walls of the gaps --,
+minion the left face of chamber i + 1), penalty ``contact_penalty`` times
+2 C1 / h, pairs searched at the start of every step.  A gap monitor
+(:class:`workbench.contact.GapMonitor`) watches every pair after every step:
+with ``contact=monitor`` (no contact forces) a run whose walls touch stops
+with :class:`workbench.errors.ContactRequired` naming the time, the step,
+the pair and the gap, with the partial result up to the last step before
+contact; with penalty contact it stops the same way if the penetration
+exceeds a fifth of an element (the penalty failed).  Steps whose Newton
+solve fails (contact switching, the walls' snap into contact) are retried in
+halves (``max_halvings``).
+
+The section2d channel bridges: a plane section through the channel cuts the
+chamber layer off the base everywhere but at the two ends (a 2D path
+through all chambers separates the plane).  The silicone beside the channel
+(the side walls, over depth - 2 mm of the depth, and the channel's own side
+walls between the chambers) enters as springs across the channel
+(:class:`workbench.solid.Tie`, :func:`bridge_stiffness`); without them
+(``channel_bridges=false``) the chamber layer sags onto the base under its
+own weight (measured with three chambers: the walls touch during the
+gravity step) and bulges at a few hundred pascal.
 
 Quantities (at the peak pressure, t = ramp_time): ``tip_dx``, ``tip_dy``
 (m, tip displacement), ``tip_dy_gravity`` (m, after the static gravity
@@ -152,6 +169,9 @@ class Config:
                              min=0.0, max=100.0)
     steps: int = param(20, "", "time steps over the ramp (the hold uses the same step)",
                        min=1, max=100000)
+    max_halvings: int = param(6, "", "a time step whose Newton solve fails is retried in "
+                              "halves, down to 1/2^max_halvings of the step (contact, "
+                              "large bulging)", min=0, max=12)
     chambers: int = param(11, "", "number of chambers (section2d, full3d; chamber2d has "
                           "one)", min=2, max=11)
     order: int = param(2, "", "polynomial order k of velocity and displacement (air "
@@ -170,8 +190,21 @@ class Config:
     channel_roof: float = param(1 * MM, "m", "silicone over (and, in 3D, beside) the "
                                 "channel between chambers (assumption)", min=0.3 * MM,
                                 max=3 * MM)
-    min_gap: float = param(0.0, "m", "the run stops (ContactRequired) when two facing "
-                           "chamber walls come closer than this", min=-1e-3, max=1e-3)
+    contact: str = param("penalty", "", "contact between facing chamber walls: penalty "
+                         "(frictionless penalty contact) or monitor (no contact: the run "
+                         "stops with ContactRequired when walls touch)",
+                         choices=("penalty", "monitor"))
+    contact_penalty: float = param(30.0, "", "penalty stiffness in units of the silicone's "
+                                   "shear modulus per element size, 2 C1 / h", min=0.1,
+                                   max=1e4)
+    channel_bridges: bool = param(True, "", "section2d: springs across the channel for the "
+                                  "silicone beside it that the section cuts away (see "
+                                  "bridge_stiffness); false leaves the chamber layer joined "
+                                  "to the base only at the two ends")
+    min_gap: float = param(0.0, "m", "contact=monitor: the run stops (ContactRequired) when "
+                           "two facing walls come closer than this; with penalty contact "
+                           "the limit is minus a fifth of the element size (a penetration "
+                           "the penalty should never allow)", min=-1e-3, max=1e-3)
     time_scheme: str = param("implicit_euler", "", "time discretisation (the ramp is slow "
                              "against the air's and the silicone's dynamics: implicit Euler "
                              "damps what the steps cannot resolve)",
@@ -319,7 +352,10 @@ def geometry_2d(config: Config, with_air: bool):
 
 def _glue_with_air(config: Config, lower, top, parts, with_air: bool, dim: int):
     """Cut the cavity network ``parts`` out of the chamber layer ``top``; glue the base,
-    the chamber layer and (``with_air``) the air parts into one conforming shape."""
+    the chamber layer and (``with_air``) the air parts into one conforming shape.
+
+    The air parts are glued in even without air, so that the walls are split
+    where cavities and channels meet (their names differ)."""
     from netgen.occ import Glue
 
     hole = parts[0]
@@ -333,13 +369,13 @@ def _glue_with_air(config: Config, lower, top, parts, with_air: bool, dim: int):
     for s in (lower, top):
         regions(s).name = "silicone"
         regions(s).maxh = config.h_solid
-    shapes = [lower, top]
-    if with_air:
-        for p in parts:
-            regions(p).name = "air"
-            regions(p).maxh = config.h_fluid
-        shapes += parts
-    return Glue(shapes)
+    for p in parts:
+        regions(p).name = "air"
+        regions(p).maxh = config.h_fluid
+    shape = Glue([lower, top] + parts)
+    if not with_air:  # the silicone alone, its walls split where the air parts meet
+        shape = Glue([r for r in regions(shape) if r.name == "silicone"])
+    return shape
 
 
 def _edge_box(e):
@@ -368,11 +404,16 @@ def _inside(box, rect) -> bool:
     return a0 + tol < cx < a1 - tol and b0 + tol < cy < b1 - tol
 
 
-def _air_wall_name(g: Layout, k: int, in_top_face: bool) -> str:
-    """Name of a wall of air part k (cavities, then channels, then the inlet tube)."""
+def _air_wall_name(g: Layout, k: int, in_top_face: bool, flat_y: float | None) -> str:
+    """Name of a wall of air part k (cavities, then channels, then the inlet tube);
+    ``flat_y`` is the height of a horizontal wall, None otherwise."""
     if k < g.n:
         return f"chamber{k + 1}"
     if k < 2 * g.n - 1:
+        if flat_y is not None and _close(flat_y, g.y0):
+            return "channel_floor"
+        if flat_y is not None and _close(flat_y, g.y0 + CHANNEL):
+            return "channel_roof"
         return "channel"
     return "inlet" if in_top_face else "inlet_wall"
 
@@ -402,7 +443,8 @@ def name_boundaries_2d(config: Config, shape) -> None:
         if len(hits) > 1 or any(_inside(box, a) for a in air):
             name = "air_internal"
         elif hits:
-            name = _air_wall_name(g, hits[0], _close(y0, y1) and _close(cy, g.y_top))
+            name = _air_wall_name(g, hits[0], _close(y0, y1) and _close(cy, g.y_top),
+                                  cy if _close(y0, y1) else None)
         elif _close(y0, y1) and _close(cy, BASE_LAYER):
             name = "paper"
         elif config.variant == "chamber2d":
@@ -485,7 +527,8 @@ def name_boundaries_3d(config: Config, shape) -> None:
         if len(on) > 1 or inner:
             name = "air_internal"
         elif on:
-            name = _air_wall_name(g, on[0], flat_y and _close(c.y, g.y_top))
+            name = _air_wall_name(g, on[0], flat_y and _close(c.y, g.y_top),
+                                  c.y if flat_y else None)
         elif flat_y and _close(c.y, BASE_LAYER):
             name = "paper"
         elif flat_x and _close(c.x, 0.0):
@@ -521,7 +564,7 @@ def make_mesh(config: Config):
 
 
 # --------------------------------------------------------------------- build
-CAVITY_WALLS = "chamber[0-9]+|channel|inlet_wall"
+CAVITY_WALLS = "chamber[0-9]+|channel.*|inlet_wall"
 AIR_WALLS = CAVITY_WALLS
 
 
@@ -544,6 +587,37 @@ def gap_pairs(config: Config) -> dict[str, tuple[str, str]]:
     return {f"gap{i}": (f"gap{i}a", f"gap{i}b") for i in range(1, config.n_chambers)}
 
 
+def bridge_stiffness(config: Config):
+    """Stiffness per area (Pa/m) of the silicone bridging the channel out of the section.
+
+    In 3D the side walls continue beside the channel over (depth - 2 mm) of
+    the depth, and between the chambers the channel's own side walls
+    (``channel_roof`` thick on each side) span it; a plane section through
+    the channel cuts both away.  They enter section2d as springs across the
+    channel, their plane-strain modulus 8 C1 times the fraction of the depth
+    they fill over the channel height.
+    """
+    from ngsolve import IfPos, x
+
+    g = layout(config)
+    e_ps = 8 * C1
+    wall = (g.depth - CHANNEL) / g.depth
+    bridge = 2 * g.roof / g.depth
+    f = bridge
+    for i in range(g.n - 1):
+        x1 = g.chamber_x(i)[1]
+        for a, b in ((x1 - SIDE_WALL, x1), (x1 + CHAMBER_GAP, x1 + CHAMBER_GAP + SIDE_WALL)):
+            f = f + (wall - bridge) * IfPos(x - a, 1.0, 0.0) * IfPos(b - x, 1.0, 0.0)
+    return e_ps * f / CHANNEL
+
+
+def gap_limit(config: Config) -> float:
+    """The smallest gap (m) a run accepts before it stops with ContactRequired."""
+    if config.contact == "penalty":
+        return min(config.min_gap, -0.2 * config.h_solid)
+    return config.min_gap
+
+
 def build(config: Config, steady: bool = False):
     """The mesh and the :class:`~workbench.problem.MonolithicProblem` of a run.
 
@@ -557,7 +631,7 @@ def build_problem(config: Config, mesh, steady: bool = False):
     from workbench.fluid import FluidModel
     from workbench.newton import NewtonSettings
     from workbench.problem import BoundaryConditions, MonolithicProblem
-    from workbench.solid import SolidModel
+    from workbench.solid import PenaltyContact, SolidModel, Tie
 
     dim = config.dim
     g = (0.0, -GRAVITY) if dim == 2 else (0.0, -GRAVITY, 0.0)
@@ -565,8 +639,17 @@ def build_problem(config: Config, mesh, steady: bool = False):
     # FEM: the inlet pressure on the walls.  FSI: the same follower load carries the uniform
     # part of the air pressure, p = P_inlet(t) + p_dyn (see the module docs)
     pressure = {CAVITY_WALLS: lambda t: inlet_pressure(config, t)}
+    contact = ()
+    if config.contact == "penalty":
+        k = config.contact_penalty * 2 * C1 / config.h_solid
+        contact = tuple(PenaltyContact(a, b, stiffness=k, search_distance=1.5 * CHAMBER_GAP)
+                        for a, b in gap_pairs(config).values())
+    ties = ()
+    if config.variant == "section2d" and config.channel_bridges:
+        ties = (Tie("channel_roof", "channel_floor", bridge_stiffness(config),
+                    search_distance=1.5 * CHANNEL),)
     solid = SolidModel({"silicone": silicone(config)}, body_force=body, pressure=pressure,
-                       membranes={"paper": paper()})
+                       membranes={"paper": paper()}, contact=contact, ties=ties)
     fluid = None
     if config.model == "fsi":
         fluid = FluidModel(rho=RHO_AIR, nu=MU_AIR / RHO_AIR, region="air")
@@ -667,8 +750,7 @@ def run(config: Config, progress=None, out_dir=None):
     tip = rec.point(tip_point(config))
     probes = _Probes(config, problem)
     pairs = gap_pairs(config)
-    gaps = (GapMonitor(mesh, pairs, "silicone", min_gap=config.min_gap) if pairs
-            else None)
+    gaps = GapMonitor(mesh, pairs, "silicone", min_gap=gap_limit(config)) if pairs else None
     gravity_tip = {}
 
     def initial(log):

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from models import get_scene
-from workbench.errors import InputError
+from workbench.errors import ContactRequired, InputError
 
 COARSE = {"h": 0.001, "h_air": 0.002}
 
@@ -51,6 +51,38 @@ def test_fast_ramp_has_larger_pressure_differences():
     assert slow["dP_ave_max"] > 0
     assert fast["dP_ave_max"] > 5 * slow["dP_ave_max"]
     assert fast["inlet_velocity_max"] > 5 * slow["inlet_velocity_max"]
+
+
+def test_gravity_alone_bends_the_free_actuator_down():
+    res = _run(variant="section2d", model="fem", chambers=3, peak_pressure=0.0,
+               ramp_time=0.1, steps=1)
+    q = res.quantities
+    assert q["tip_dy_gravity"] < -1e-4
+    assert q["tip_dy"] == pytest.approx(q["tip_dy_gravity"], rel=1e-2)  # at rest after it
+    assert q["gap_min"] > 0  # gravity alone closes no gap
+
+
+def test_touching_walls_stop_a_run_without_contact_with_a_typed_error():
+    with pytest.raises(ContactRequired) as info:
+        _run(variant="section2d", model="fem", chambers=3, contact="monitor", gravity=False,
+             ramp_time=1.0, steps=40)
+    err = info.value
+    assert err.details["pair"] in ("gap1", "gap2")
+    assert err.details["gap"] <= 0.0
+    assert 0 < err.time < 1.0 and err.step >= 1
+    part = err.result
+    assert part is not None and part.status == "failed"
+    assert min(part.series["gap"]) > 0  # what was recorded never interpenetrates
+    assert part.series["inlet_pressure"][-1] < 20e3
+
+
+def test_penalty_contact_carries_the_section_to_the_peak_pressure():
+    res = _run(variant="section2d", model="fem", chambers=3, ramp_time=1.0, steps=20)
+    q = res.quantities
+    assert q["peak_pressure"] == pytest.approx(50e3)
+    assert q["gap_min"] < 0  # the walls are in contact ...
+    assert q["gap_min"] > -0.2e-3  # ... and penetrate less than a fifth of an element
+    assert q["tip_dy"] < q["tip_dy_gravity"] - 5e-3  # it bends down, towards the paper
 
 
 @pytest.mark.parametrize("name, value", [("variant", "chamber3d"), ("model", "cfd"),

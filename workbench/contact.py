@@ -1,4 +1,4 @@
-"""Contact between solid surfaces: the gap monitor.
+"""Contact between solid surfaces: the gap monitor (penalty contact: :mod:`workbench.solid`).
 
 :class:`GapMonitor` watches pairs of solid boundaries that may come into
 contact (the facing walls of neighbouring chambers of an inflated actuator)
@@ -91,7 +91,8 @@ class GapMonitor:
         else:
             u = np.asarray(d(self._pts)).reshape(-1, self.dim)
             n = np.asarray(area_vector(d, self.dim, self._N)(self._pts)).reshape(-1, self.dim)
-        n = n / np.linalg.norm(n, axis=1, keepdims=True)
+        size = np.linalg.norm(n, axis=1, keepdims=True)  # 0 off the watched boundaries
+        n = np.divide(n, size, out=np.zeros_like(n), where=size > 0)
         xc = X + u
         out = []
         for name, (ma, mb) in self.pairs.items():

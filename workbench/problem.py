@@ -358,6 +358,12 @@ class MonolithicProblem:
                           real, maxderiv=0)
         self.force_form = (af_s.into(af.into(BilinearForm(self.X), self.mesh, real, maxderiv=0),
                                      self.mesh, real, maxderiv=0) if af.terms else None)
+        self.contact = None
+        if self.solid is not None and (self.solid.contact or self.solid.ties):
+            ws = w if self.has_v else zt
+            self.contact = so.ContactTerms(self.mesh, self.solid.contact, self.solid.ties,
+                                           self.solid.region, d, ws, self.a,
+                                           self.component("d"))
 
     def _solid_surface_terms(self, a_s, b_s, trial, test, old) -> None:
         """Follower pressures and membrane layers on the solid's boundaries.
@@ -536,14 +542,40 @@ class MonolithicProblem:
         self.update_state_loads(old=True)
         self.b.Assemble()
 
+    def save_state(self):
+        """A copy of both time levels and the time data, for :meth:`restore_state`."""
+        vecs = []
+        for gf in (self.gfu, self.gfu_old):
+            v = gf.vec.CreateVector()
+            v.data = gf.vec
+            vecs.append(v)
+        return (vecs, self.time.Get(), self.time_old.Get(), self.dt.Get(), self.theta.Get(),
+                self._have_previous)
+
+    def restore_state(self, saved) -> None:
+        """Return to a state from :meth:`save_state` (e.g. to retry a step with a smaller dt)."""
+        (new, old), t, t_old, dt, theta, have_previous = saved
+        self.gfu.vec.data = new
+        self.gfu_old.vec.data = old
+        self.time.Set(t)
+        self.time_old.Set(t_old)
+        self.dt.Set(dt)
+        self.theta.Set(theta)
+        self._have_previous = have_previous
+        self.newton.invalidate()
+
     def update_state_loads(self, old: bool = False) -> None:
-        """Set the loads that follow the deformation (pair-force directions) from the state.
+        """Set the loads that follow the deformation from the state: pair-force
+        directions, and the contact pairs (from the current iterate).
 
         ``old`` takes the old time level (the start of the step being solved).
         Call before assembling ``b``; :meth:`begin_step` and steady solves do.
         """
         if self.pair_loads is not None:
             self.pair_loads.update(self.component("d", old=old))
+        if self.contact is not None and self.contact.pairs:
+            self.contact.update(self.component("d"))
+            self.newton.invalidate()  # new pairs: the factorised Jacobian is out of date
 
     def solve_current(self, step: int = 0):
         """Newton solve at the current time level; returns :class:`NewtonStats`.

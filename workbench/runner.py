@@ -110,7 +110,8 @@ def finish_run(rec: Recorder, config, record: Callable[[int, float], None],
     """Solve the recorder's problem according to ``config`` and assemble the Result.
 
     ``config`` provides ``steady``, and for unsteady runs ``time_step``,
-    ``t_end``, ``time_scheme`` and ``theta_shift``.  ``record(step, t)`` is
+    ``t_end``, ``time_scheme``, ``theta_shift`` and optionally
+    ``max_halvings`` (:class:`~workbench.timestepping.TimeLoop`).  ``record(step, t)`` is
     called for the initial state (unsteady runs) and after every step;
     ``quantities(series)`` turns the series into the headline scalars.
     ``initial(log)`` (unsteady runs) computes the initial state before it is
@@ -149,7 +150,8 @@ def finish_run(rec: Recorder, config, record: Callable[[int, float], None],
                 initial(log)
             record_with_solver(0, 0.0)
             loop = TimeLoop(dt=config.time_step, t_end=config.t_end,
-                            scheme=config.time_scheme, shift=config.theta_shift, log=log)
+                            scheme=config.time_scheme, shift=config.theta_shift, log=log,
+                            max_halvings=getattr(config, "max_halvings", 0))
             meta.update(dt=loop.dt, t_end=loop.t_end, time_scheme=loop.scheme)
             t_loop = _time.perf_counter()
             loop.run(problem, record_with_solver, progress)

@@ -21,6 +21,10 @@ Surface loads and layers live on boundaries of the solid:
   an internal interface between solid regions, as a
   :class:`~workbench.materials.Membrane` energy on the surface deformation
   gradient, with its mass in the inertia and the body force.
+* ``contact``: :class:`PenaltyContact` between two boundaries of the solid
+  that may touch (the facing walls of an inflating actuator).
+* ``ties``: :class:`Tie` springs bridging a gap between two boundaries
+  (material a plane section cuts away, e.g. the walls beside a channel).
 """
 
 from __future__ import annotations
@@ -63,6 +67,64 @@ class PairForce:
 
 
 @dataclass(frozen=True)
+class PenaltyContact:
+    """Frictionless penalty contact of boundary ``master`` against boundary ``minion``.
+
+    Every integration point of ``master`` is paired with the closest point
+    of ``minion`` in the deformed configuration (NGSolve's
+    ``ContactBoundary``); the penetration ``g = (x_master - x_minion) . N``
+    along the master's outward reference normal ``N`` is penalised by the
+    pressure ``stiffness * max(g, 0)``, acting on both sides.  The pairs are
+    searched again at the start of every time step (and load increment)
+    and kept during its Newton iterations, so the sliding within one step
+    must be small; the contact force is implicit.
+
+    Attributes
+    ----------
+    master, minion:
+        Boundary regexes; their outward normals face each other.
+    stiffness:
+        Penalty (Pa/m): a contact pressure p penetrates p / stiffness.
+    search_distance:
+        Largest distance (m) at which pairs are formed (at least the
+        distance the walls close within one step).
+    """
+
+    master: str
+    minion: str
+    stiffness: float
+    search_distance: float
+
+
+@dataclass(frozen=True)
+class Tie:
+    """A distributed linear spring bridging the gap between boundaries ``master`` and ``minion``.
+
+    Each integration point of ``master`` is tied to the closest point of
+    ``minion`` in the reference configuration (the pairs never change) by
+    the traction ``stiffness (d_master - d_minion)`` per reference area,
+    equal and opposite on the two sides.  Linear in the displacement
+    difference: meant for bridges that stretch and shear little while they
+    rotate little.
+
+    Attributes
+    ----------
+    master, minion:
+        Boundary regexes facing each other across the gap.
+    stiffness:
+        Spring stiffness per area (Pa/m), a scalar CoefficientFunction or
+        number (it may vary along the master boundary).
+    search_distance:
+        Largest distance (m) between paired points (at least the gap).
+    """
+
+    master: str
+    minion: str
+    stiffness: object
+    search_distance: float
+
+
+@dataclass(frozen=True)
 class SolidModel:
     """A solid made of one or more regions, each with its own material.
 
@@ -85,6 +147,10 @@ class SolidModel:
         (:func:`follower_pressure`), positive pushing into the solid.
     membranes:
         Boundary regex to a :class:`~workbench.materials.Membrane` layer.
+    contact:
+        :class:`PenaltyContact` pairs.
+    ties:
+        :class:`Tie` springs.
     """
 
     materials: Mapping[str, object]
@@ -93,6 +159,8 @@ class SolidModel:
     pair_forces: tuple[PairForce, ...] = ()
     pressure: Mapping[str, PressureLoad] = field(default_factory=dict)
     membranes: Mapping[str, object] = field(default_factory=dict)
+    contact: tuple[PenaltyContact, ...] = ()
+    ties: tuple[Tie, ...] = ()
 
     @property
     def region(self) -> str:
@@ -200,3 +268,50 @@ class PairForceLoads:
                 term = sign * mag / self.area[self._index[region]] * InnerProduct(e, w)
                 out[region] = out[region] + term if region in out else term
         return out
+
+
+class ContactTerms:
+    """The :class:`PenaltyContact` pairs and :class:`Tie` springs of a solid, attached to
+    one nonlinear form.
+
+    Parameters
+    ----------
+    mesh, contacts, ties, materials:
+        The mesh, the contact pairs, the ties and the regex of the solid
+        regions (to orient the master normals).
+    d, w:
+        Trial displacement and the test function of the momentum balance.
+    form:
+        The BilinearForm whose residual and Jacobian get the contact terms.
+    order:
+        Integration order on the master boundary.
+    """
+
+    def __init__(self, mesh, contacts, ties, materials: str, d, w, form, d_state,
+                 order: int = 6):
+        from ngsolve import ContactBoundary, IfPos, x, y, z
+
+        from .kinematics import outward_normal
+
+        self.form, self.order = form, order
+        X = CoefficientFunction((x, y, z)[:mesh.dim])
+        self.pairs = []
+        for c in contacts:
+            cb = ContactBoundary(mesh.Boundaries(c.master), mesh.Boundaries(c.minion),
+                                 volume=False)
+            N = outward_normal(mesh, c.master, materials)
+            g = InnerProduct(X + d - (X.Other() + d.Other()), N)
+            cb.AddIntegrator(IfPos(g, c.stiffness * g, 0.0) * InnerProduct(N, w - w.Other()))
+            self.pairs.append((cb, c))
+        self.ties = []
+        for t in ties:  # paired once, in the reference configuration
+            cb = ContactBoundary(mesh.Boundaries(t.master), mesh.Boundaries(t.minion),
+                                 volume=False)
+            cb.AddIntegrator(t.stiffness * InnerProduct(d - d.Other(), w - w.Other()))
+            cb.Update(d_state, form, order, t.search_distance)  # d_state: the reference
+            self.ties.append(cb)
+
+    def update(self, d) -> None:
+        """Pair the boundaries anew for the displacement GridFunction ``d``."""
+        for cb, c in self.pairs:
+            cb.Update(d, self.form, self.order, c.search_distance)

@@ -34,6 +34,7 @@ class SolveLog:
     factorizations: int = 0
     det_F_min: float = 1.0
     load_splits: int = 0  # steady solves: how often the load increment was halved
+    substeps: int = 0  # time steps retried in halves after a Newton divergence
 
     def add(self, stats) -> None:
         self.newton_iterations += stats.iterations
@@ -45,7 +46,8 @@ class SolveLog:
                 "factorizations": self.factorizations,
                 "newton_iterations_per_step": self.newton_iterations / n,
                 "factorizations_per_step": self.factorizations / n,
-                "det_F_min": self.det_F_min, "load_splits": self.load_splits}
+                "det_F_min": self.det_F_min, "load_splits": self.load_splits,
+                "substeps": self.substeps}
 
 
 def solve_steady(problem, log: SolveLog, max_splits: int = 4) -> None:
@@ -93,6 +95,12 @@ class TimeLoop:
     scheme, shift:
         Time scheme name (:data:`SCHEMES`) and the shift c of the shifted
         Crank-Nicolson scheme.
+    max_halvings:
+        A step whose Newton solve diverges is taken again from its start in
+        two halves, each of which may be halved again, down to dt /
+        2**max_halvings; 0 (the default) raises at once.  Quantities are
+        recorded at the full steps only; ``log.substeps`` counts the
+        retried halves.
     """
 
     dt: float
@@ -100,6 +108,7 @@ class TimeLoop:
     scheme: str = "shifted_crank_nicolson"
     shift: float = 1.0
     log: SolveLog = field(default_factory=SolveLog)
+    max_halvings: int = 0
 
     def n_steps(self, t_start: float = 0.0) -> int:
         """Steps from ``t_start`` to ``t_end`` (at least one)."""
@@ -113,13 +122,10 @@ class TimeLoop:
         :class:`~workbench.errors.NumericalError` carrying time and step, after
         the quantities of the steps before it were recorded.
         """
-        theta = theta_for(self.scheme, self.dt, self.shift)
         t = problem.time.Get()
         for step in range(1, self.n_steps(t) + 1):
             t_new = t + self.dt
-            problem.begin_step(t_new, self.dt, theta)
-            stats = problem.solve_current(step)
-            self.log.add(stats)
+            self._advance(problem, t, self.dt, step, 0)
             self.log.steps = step
             jmin = problem.check_mesh(t_new, step)
             self.log.det_F_min = min(self.log.det_F_min, jmin)
@@ -127,3 +133,18 @@ class TimeLoop:
             after_step(step, t)
             if progress is not None:
                 progress(t, self.t_end)
+
+    def _advance(self, problem, t: float, dt: float, step: int, depth: int) -> None:
+        """One step from t to t + dt, split in halves (recursively) while Newton diverges."""
+        saved = problem.save_state() if depth < self.max_halvings else None
+        try:
+            problem.begin_step(t + dt, dt, theta_for(self.scheme, dt, self.shift))
+            # halves count as later steps: an extrapolated half uses the step tolerance
+            self.log.add(problem.solve_current(step if depth == 0 else max(step, 2)))
+        except NewtonDivergence:
+            if saved is None:
+                raise
+            problem.restore_state(saved)
+            self.log.substeps += 2
+            self._advance(problem, t, 0.5 * dt, step, depth + 1)
+            self._advance(problem, t + 0.5 * dt, 0.5 * dt, step, depth + 1)

@@ -1,0 +1,77 @@
+"""Contact in the core: the gap monitor and penalty contact, on two fingers pressed together.
+
+Two fingers stand on a clamped base with a unit gap between them; a follower
+pressure on their outer faces bends them towards each other far enough to
+cross (about 0.7 each in linear theory).  Without contact the gap monitor
+sees them interpenetrate and :class:`ContactRequired` names the pair; with
+penalty contact they touch and stop, the residual penetration being the
+contact pressure over the penalty.
+"""
+
+from __future__ import annotations
+
+import pytest
+from netgen.occ import Glue, MoveTo, OCCGeometry
+from ngsolve import CF, Mesh
+
+from workbench.contact import GapMonitor
+from workbench.errors import ContactRequired
+from workbench.materials import NeoHooke
+from workbench.problem import BoundaryConditions, MonolithicProblem
+from workbench.solid import PenaltyContact, SolidModel
+from workbench.timestepping import SolveLog, solve_steady
+
+P = 0.03
+E = 1.0
+
+
+def _fingers():
+    base = MoveTo(0, 0).Rectangle(3, 1).Face()
+    left = MoveTo(0, 1).Rectangle(1, 2).Face()
+    right = MoveTo(2, 1).Rectangle(1, 2).Face()
+    shape = Glue([base, left, right])
+    shape.faces.name = "solid"
+    for e in shape.edges:
+        (x0, y0, _), (x1, y1, _) = e.bounding_box
+        cx, cy = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+        if abs(x1 - x0) < 1e-6 and cy > 1:
+            e.name = {0: "push_left", 1: "gap_a", 2: "gap_b", 3: "push_right"}.get(
+                round(cx), "other")
+        elif abs(y1 - y0) < 1e-6 and abs(cy) < 1e-6:
+            e.name = "clamp"
+    mesh = Mesh(OCCGeometry(shape, dim=2).GenerateMesh(maxh=0.35))
+    mesh.Curve(2)
+    return mesh
+
+
+def _solve(contact: bool):
+    mesh = _fingers()
+    pairs = (PenaltyContact("gap_a", "gap_b", stiffness=20 * E / 0.35,
+                            search_distance=1.5),) if contact else ()
+    solid = SolidModel({"solid": NeoHooke.from_young(E, 0.3)},
+                       pressure={"push_left|push_right": lambda t: CF(P)}, contact=pairs)
+    bcs = BoundaryConditions(displacement_dirichlet="clamp")
+    problem = MonolithicProblem(mesh, order=2, solid=solid, bcs=bcs, steady=True)
+    solve_steady(problem, SolveLog(), max_splits=6)
+    return mesh, problem, GapMonitor(mesh, {"fingers": ("gap_a", "gap_b")}, "solid")
+
+
+def test_gap_monitor_reports_interpenetration_without_contact():
+    mesh, problem, gaps = _solve(contact=False)
+    assert gaps.smallest(None).gap == pytest.approx(1.0, abs=1e-6)
+    d = problem.component("d")
+    assert gaps.smallest(d).gap < -0.1  # the fingers passed through each other
+    with pytest.raises(ContactRequired) as info:
+        gaps.check(d, time=0.5, step=3)
+    err = info.value
+    assert err.details["pair"] == "fingers" and err.details["gap"] < -0.1
+    assert err.time == 0.5 and err.step == 3
+
+
+def test_penalty_contact_stops_the_fingers_at_touching():
+    mesh, problem, gaps = _solve(contact=True)
+    g = gaps.smallest(problem.component("d")).gap
+    # touching: penetration of the order contact pressure / penalty, far less than the
+    # element size, and certainly no crossing
+    assert -0.05 < g < 0.02
+    print(f"penalty contact: smallest gap {g:.3e} (penalty {20 * E / 0.35:.3g})")
