@@ -10,7 +10,7 @@ import importlib
 
 from workbench.scene import Scene
 
-_MODULES = ("turek_hron", "robotic_fish", "pneunet")
+_MODULES = ("turek_hron", "robotic_fish", "pneunet", "soft_eel")
 
 
 def _load() -> dict[str, Scene]:

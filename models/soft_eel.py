@@ -71,8 +71,9 @@ of the modal reconstruction, :func:`wave_quantities`), ``youngs_modulus``
 
 Series: ``time``, ``y_A1`` ... ``y_A7``, ``y_tail`` (lateral displacement of
 the markers, m), ``x_tail``, ``axial_force`` (N per metre depth, +x),
-``lateral_force``, ``swim_speed``, ``act_L1`` ... ``act_R6`` (the
-activations), and ``vlat_00`` ... (lateral velocity at the midline sample
+``lateral_force``, ``swim_speed``, ``det_F_min`` (the smallest det F of
+the fluid's mesh map: how close the mesh is to folding), ``act_L1`` ...
+``act_R6`` (the activations), and ``vlat_00`` ... (lateral velocity at the midline sample
 points :func:`midline_points`, the snapshots of the modal decomposition).
 :func:`markers_at` resamples the markers at ``sample_rate`` (200 Hz, the
 motion capture's rate).
@@ -620,7 +621,7 @@ def run(config: Config, progress=None, out_dir=None):
             if m == "tail":
                 row["x_tail"] = u[0]
         fx, fy = problem.forces().get("robot", (0.0, 0.0))
-        row.update(axial_force=fx, lateral_force=fy)
+        row.update(axial_force=fx, lateral_force=fy, det_F_min=problem.mesh_jacobian_min()[0])
         for i in range(1, SEGMENTS + 1):
             for side in ("L", "R"):
                 row[f"act_{side}{i}"] = float(activation(i, side, t, c.frequency,
@@ -668,7 +669,9 @@ SCENE = Scene(name="soft_eel",
               summary="six-segment pneumatic soft eel in a 2D shallow channel: imposed or "
                       "self-propelled swimming, body-wave modes",
               config=Config, run=run, headline=headline,
-              coarse={"order": 2, "cycles": 0.25, "steps_per_cycle": 24, "body_h": 0.005,
+              # a quarter cycle with smooth switching and a slow ramp: the sharper default
+              # activation stalls Newton within 3 steps on this mesh (docs/soft_eel.md)
+              coarse={"order": 2, "cycles": 0.25, "steps_per_cycle": 48, "body_h": 0.005,
                       "far_h": 0.04, "tank_length": 0.7, "head_distance": 0.1,
-                      "ramp_cycles": 0.25},
+                      "ramp_cycles": 1.0, "rise_fraction": 0.25},
               ladder=accuracy_ladder)

@@ -62,15 +62,16 @@ def test_calibrated_modulus_scales_with_the_muscle_force():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason="open: Newton stalls within the first half cycle of the actuated "
-                          "eel (see docs/soft_eel.md)", strict=False)
 def test_robot_bends_both_ways_in_vacuum():
-    cfg = make_config(se.Config, {"fluid": False, "cycles": 1.0, "steps_per_cycle": 40,
-                                  "body_h": 0.005, "ramp_cycles": 0.25})
+    # 160 steps per cycle: in vacuum nothing damps the tail, which whips at metres per
+    # second; at 40 steps per cycle Newton fails at T/4 (docs/soft_eel.md)
+    cfg = make_config(se.Config, {"fluid": False, "cycles": 1.0, "steps_per_cycle": 160,
+                                  "body_h": 0.005, "ramp_cycles": 1.0, "rise_fraction": 0.25})
     res = se.run(cfg)
-    y = res.series["y_A4"]
-    assert y.max() > 1e-3 and y.min() < -1e-3
-    assert np.all(np.isfinite(res.series["y_tail"]))
+    for marker in ("y_A4", "y_tail"):
+        y = res.series[marker]
+        assert np.all(np.isfinite(y))
+        assert y.max() > 1e-3 and y.min() < -1e-3, marker
 
 
 # ------------------------------------------------------- modal decomposition
