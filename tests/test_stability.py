@@ -30,3 +30,17 @@ def test_catalogue_covers_the_required_families():
     for family in ("added_mass", "dt_large", "dt_tiny", "incompressible", "large_deformation",
                    "high_re", "rejected"):
         assert any(n.startswith(family) for n in names), family
+
+
+def test_newton_failure_reports_a_collapsing_mesh_map():
+    from workbench.errors import NewtonDivergence
+    from workbench.timestepping import _note_collapsing_mesh
+
+    where = (0.3785, -0.0001)
+    err = NewtonDivergence("no acceptable step", time=0.245, step=49, residuals=[3e3, 1e3])
+    _note_collapsing_mesh(err, [(j, where) for j in (0.55, 0.42, 0.28, 0.14)])
+    assert "collapsing" in str(err) and "0.14" in str(err)
+    assert err.details["mesh_det_F_recent"] == [0.55, 0.42, 0.28, 0.14]
+    steady = NewtonDivergence("no acceptable step", time=1.0, step=9)
+    _note_collapsing_mesh(steady, [(j, where) for j in (0.9, 0.91, 0.9)])
+    assert "collapsing" not in str(steady) and "mesh_det_F_recent" in steady.details

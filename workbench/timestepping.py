@@ -123,12 +123,19 @@ class TimeLoop:
         the quantities of the steps before it were recorded.
         """
         t = problem.time.Get()
+        recent: list[tuple[float, tuple[float, ...]]] = []  # det F min of the last steps
         for step in range(1, self.n_steps(t) + 1):
             t_new = t + self.dt
-            self._advance(problem, t, self.dt, step, 0)
+            try:
+                self._advance(problem, t, self.dt, step, 0)
+            except NewtonDivergence as err:
+                _note_collapsing_mesh(err, recent)
+                raise
             self.log.steps = step
             jmin = problem.check_mesh(t_new, step)
             self.log.det_F_min = min(self.log.det_F_min, jmin)
+            if problem.fsi:
+                recent = (recent + [problem.mesh_jacobian_min()])[-COLLAPSE_WINDOW:]
             t = t_new
             after_step(step, t)
             if progress is not None:
@@ -148,3 +155,28 @@ class TimeLoop:
             self.log.substeps += 2
             self._advance(problem, t, 0.5 * dt, step, depth + 1)
             self._advance(problem, t + 0.5 * dt, 0.5 * dt, step, depth + 1)
+
+
+#: Steps over which a falling det F of the mesh map is reported with a Newton failure.
+COLLAPSE_WINDOW = 5
+
+
+def _note_collapsing_mesh(err, recent) -> None:
+    """Add the mesh map's recent det F minima to a Newton failure; say so when they fall.
+
+    A mesh extension that is about to fold often shows first as a Newton
+    failure (the cells near a moving corner are so distorted that no damped
+    step is accepted), before det F reaches the :class:`DegenerateMesh` limit.
+    """
+    if not recent:
+        return
+    values = [j for j, _ in recent]
+    err.details["mesh_det_F_recent"] = values
+    err.details["mesh_det_F_where"] = list(recent[-1][1])
+    falling = all(values[i + 1] < values[i] for i in range(len(values) - 1))
+    if len(values) >= 3 and values[-1] < 0.5 and falling:
+        where = ", ".join(f"{c:.4g}" for c in recent[-1][1])
+        err.message += (f"; the mesh map is collapsing: det F min fell to {values[-1]:.3g} "
+                        f"at reference ({where}) over the last {len(values)} steps "
+                        "(a stiffer mesh extension or a finer mesh there may help)")
+        err.args = (err.describe(),)
