@@ -109,8 +109,33 @@ def soft_eel_cases() -> list[Case]:
     return cases
 
 
+def robotic_fish_cases() -> list[Case]:
+    """The fish: 30 GPa MFC beside the fluid, drive frequencies to 50 Hz, a period/4 step."""
+    vac = {"dim": 2, "fluid": False, "body_h": 0.004, "cycles": 2.0, "ramp_cycles": 1.0}
+    wet = {"dim": 2, "body_h": 0.004, "far_h": 0.08, "cycles": 2.0, "ramp_cycles": 1.0}
+    cases = [Case("fish_fluid_f3", "robotic_fish", {**wet, "frequency": 3.0},
+                  "MFC (30 GPa) laminate in FC-3283 at 3 Hz, coarse 2D: the stiffness "
+                  "contrast and a tail tip sweeping about 30 mm", watch_energy=True),
+             Case("fish_fluid_f25", "robotic_fish", {**wet, "frequency": 25.0},
+                  "the fish in FC-3283 at 25 Hz, the top of the sweep", watch_energy=True)]
+    for f in (25.0, 50.0):
+        cases.append(Case(f"fish_vacuum_f{f:g}", "robotic_fish", {**vac, "frequency": f},
+                          f"the fish in vacuum at {f:g} Hz (first bending mode 19.6 Hz)",
+                          watch_energy=True))
+    for scheme in ("implicit_euler", "crank_nicolson", "shifted_crank_nicolson"):
+        cases.append(Case(f"fish_dt_period4_{scheme}", "robotic_fish",
+                          {**vac, "frequency": 10.0, "steps_per_cycle": 4, "cycles": 4.0,
+                           "time_scheme": scheme},
+                          f"the fish in vacuum at 10 Hz, dt = period / 4, {scheme}",
+                          watch_energy=True))
+    cases.append(Case("rejected_fish_overvoltage", "robotic_fish", {"voltage_max": 2000.0},
+                      "a drive voltage above the MFC's +1500 V rating"))
+    return cases
+
+
 #: The catalogue of each scene (a scene module adds its cases here when it lands).
-CATALOGUES = {"turek_hron": turek_hron_cases, "soft_eel": soft_eel_cases}
+CATALOGUES = {"turek_hron": turek_hron_cases, "soft_eel": soft_eel_cases,
+              "robotic_fish": robotic_fish_cases}
 
 
 def catalogue() -> list[Case]:
