@@ -155,7 +155,8 @@ class Config:
     newton_max_iterations: int = param(25, "", "Newton iteration limit per solve", min=1,
                                        max=1000)
     extension: str = param("harmonic_meshdep", "", "mesh extension operator in the fluid",
-                           choices=("harmonic_meshdep", "harmonic_meshdep2", "harmonic"))
+                           choices=("harmonic_meshdep", "harmonic_meshdep2", "harmonic_jacobian",
+                                    "harmonic"))
     newton_step_rtol: float = param(1e-8, "", "Newton tolerance of later time steps: "
                                     "residual reduction from the extrapolated start (strict: "
                                     "the actuation increment dominates the start residual of "

@@ -63,6 +63,23 @@ def harmonic_meshdep2(d, z, mesh):
     return SCALE * (smallest_element_size(mesh) / h**2) * InnerProduct(Grad(d), Grad(z))
 
 
+@register("harmonic_jacobian")
+def harmonic_jacobian(d, z, mesh):
+    """Harmonic extension with stiffness 1/(h J^2), J = det(I + grad d): nonlinear.
+
+    As :func:`harmonic_meshdep`, and cells that the motion compresses stiffen
+    as their area (volume) shrinks, so a thin edge sweeping through the fluid
+    (the tail tip of a plate) pushes its neighbours along instead of
+    crushing them.  The stiffness depends on the displacement, so Newton
+    linearises it with the rest of the system.
+    """
+    from ngsolve import Det, Id
+
+    h = specialcf.mesh_size
+    J = Det(Id(mesh.dim) + Grad(d))
+    return SCALE * (1.0 / (h * J * J)) * InnerProduct(Grad(d), Grad(z))
+
+
 def smallest_element_size(mesh) -> float:
     """The smallest ``specialcf.mesh_size`` over the mesh's elements."""
     import numpy as np

@@ -1,0 +1,47 @@
+"""Mesh extensions: the compression-stiffened one keeps a squeezed mesh more regular."""
+
+import numpy as np
+from netgen.geom2d import unit_square
+from ngsolve import (
+    ET,
+    VOL,
+    BilinearForm,
+    CoefficientFunction,
+    Det,
+    Grad,
+    GridFunction,
+    Id,
+    IntegrationRule,
+    Mesh,
+    VectorH1,
+    dx,
+    sin,
+    x,
+    y,
+)
+
+from workbench.extension import SCALE, get_extension
+from workbench.newton import Newton
+
+
+def _min_det(mesh, gf) -> float:
+    pts = mesh.MapToAllElements({ET.TRIG: IntegrationRule(ET.TRIG, 6)}, VOL)
+    return float(np.min(Det(Id(2) + Grad(gf))(pts)))
+
+
+def test_compression_stiffening_keeps_the_mesh_map_more_regular():
+    mesh = Mesh(unit_square.GenerateMesh(maxh=0.1))
+    V = VectorH1(mesh, order=2, dirichlet=".*")
+    d, z = V.TnT()
+    gf = GridFunction(V)
+    # the left side pushed 30 % of the way across in the middle: the cells there are squeezed
+    gf.Set(CoefficientFunction((0.3 * sin(np.pi * y) * (1 - x), 0.0)),
+           definedon=mesh.Boundaries(".*"))
+    dets = []
+    for name in ("harmonic_meshdep", "harmonic_jacobian"):  # the second starts from the first
+        a = BilinearForm(V)
+        a += get_extension(name)(d, z, mesh) / SCALE * dx  # unscaled: a problem of its own
+        Newton(a, None, gf, V.FreeDofs(), "umfpack").solve()
+        dets.append(_min_det(mesh, gf))
+    plain, stiffened = dets
+    assert 0.0 < plain < 0.1 and stiffened > 0.4  # measured: 0.072 and 0.427
