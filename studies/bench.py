@@ -3,10 +3,13 @@
     python -m studies.bench turek_hron                       # CSM1, CFD1, FSI1
     python -m studies.bench turek_hron --cases FSI2,FSI3     # the unsteady ones (long)
     python -m studies.bench turek_hron --cases FSI1 --set order=2 --json out.json
+    python -m studies.bench turek_hron --from-json out.json --markdown  # table for a README
 
 For every case and quantity it prints the value, the 2006 and the fine
 Featflow reference, the relative error against the fine one, and the run's
-wall time, ndof, steps, Newton iterations and factorisations per step, and
+wall time (and the process's CPU time: on a shared machine the wall time
+includes waiting for a core), ndof, steps, Newton iterations and
+factorisations per step, and
 (unsteady cases) the ratio of the wall time per step to the irreducible
 work of a step -- one residual evaluation plus one solve with an existing
 factorisation, timed at the end of the same run.  This
@@ -42,7 +45,7 @@ def bench_turek_hron(cases, extra: dict[str, str], progress: bool = True,
     rows = []
     for case in cases:
         cfg = make_config(th.Config, {**extra, "case": case})
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         bar = TimeBar(case) if progress and not cfg.steady else None
         try:
             with threads():
@@ -54,7 +57,7 @@ def bench_turek_hron(cases, extra: dict[str, str], progress: bool = True,
         finally:
             if bar is not None:
                 bar.close()
-        wall = time.perf_counter() - t0
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
         ref_old = th.reference_values(case, "turek_hron_2006")
         ref_fine = th.reference_values(case, "featflow_fine")
         has_fine = "featflow_fine" in th.REFERENCE["cases"][case]
@@ -68,7 +71,7 @@ def bench_turek_hron(cases, extra: dict[str, str], progress: bool = True,
             rows.append({"case": case, "quantity": key, "value": v, "ref_2006": old,
                          "ref_fine": fine, "rel_error": err,
                          "error_against": "featflow_fine" if fine is not None else "2006",
-                         "wall_time_s": wall, "ndof": res.ndof if res else None,
+                         "wall_time_s": wall, "cpu_time_s": cpu, "ndof": res.ndof if res else None,
                          "steps": res.metadata.get("steps") if res else None,
                          "newton_per_step": res.metadata.get("newton_iterations_per_step")
                          if res else None,
@@ -96,6 +99,27 @@ def print_table(rows: list[dict], out=sys.stdout) -> None:
               f"{_fmt(r['step_cost_ratio'], '.2f'):>8}", file=out)
 
 
+def markdown_table(rows: list[dict]) -> str:
+    """The rows as a Markdown table (for the README), one line per quantity."""
+    lines = ["| case | quantity | value | ref 2006 | ref fine | error | wall | steps | "
+             "Newton/step | fact./step | cost/irreducible |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    seen = set()
+    for r in rows:
+        first = r["case"] not in seen
+        seen.add(r["case"])
+        err = f"{100 * r['rel_error']:.2f} %" if r["rel_error"] is not None else "-"
+        cpu = r.get("cpu_time_s")
+        wall = f"{r['wall_time_s'] / 60:.1f} min" + (f" ({cpu / 60:.1f} CPU)" if cpu else "")
+        run = ([wall, _fmt(r["steps"], "d"),
+                _fmt(r["newton_per_step"], ".2f"), _fmt(r["factorizations_per_step"], ".3f"),
+                _fmt(r["step_cost_ratio"], ".2f")] if first else [""] * 5)
+        lines.append("| " + " | ".join([r["case"] if first else "", r["quantity"],
+                                        _fmt(r["value"]), _fmt(r["ref_2006"]),
+                                        _fmt(r["ref_fine"]), err] + run) + " |")
+    return "\n".join(lines)
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m studies.bench", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -104,6 +128,9 @@ def main(argv=None) -> int:
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                    help="override a parameter for every case")
     p.add_argument("--json", metavar="FILE", help="also write the rows as JSON")
+    p.add_argument("--from-json", metavar="FILE", help="print the table of rows written "
+                   "earlier with --json instead of running")
+    p.add_argument("--markdown", action="store_true", help="print a Markdown table")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.add_argument("--out", metavar="DIR", help="write each case's result (HDF5) to DIR/CASE")
     args = p.parse_args(argv)
@@ -112,15 +139,22 @@ def main(argv=None) -> int:
     cases = args.cases.split(",") if args.cases else list(DEFAULT_CASES[args.scene])
     extra = dict(s.partition("=")[::2] for s in args.set)
     try:
-        rows = bench_turek_hron(cases, extra, progress=not args.quiet, out_dir=args.out)
+        if args.from_json:
+            with open(args.from_json) as f:
+                rows = json.load(f)
+        else:
+            rows = bench_turek_hron(cases, extra, progress=not args.quiet, out_dir=args.out)
     except InputError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    print_table(rows)
+    if args.markdown:
+        print(markdown_table(rows))
+    else:
+        print_table(rows)
     if args.json:
         with open(args.json, "w") as f:
             json.dump(rows, f, indent=1)
-    return 0 if all(r["status"] == "succeeded" for r in rows) else 3
+    return 0 if all(r.get("status") == "succeeded" for r in rows) else 3
 
 
 if __name__ == "__main__":
