@@ -68,12 +68,16 @@ Silicone (Elastosil M4601): Yeoh, C1 = 0.11 MPa, C2 = 0.02 MPa, C3 = 0,
 I1bar.  *Formulation*: pure displacement, Lagrange elements of order
 ``order`` (default 2), bulk modulus ``bulk_modulus`` (default 22 MPa = 100
 times the initial shear modulus 2 C1, Poisson's ratio 0.495).  Quadratic
-and higher triangles and tetrahedra do not lock at this ratio as linear ones
-do; measured (``docs/pneunet.md``), the chamber2d wall bulge at 50 kPa
-differs by a fraction of a percent between order 2 and order 3.  A
-Taylor-Hood-like mixed u-p form would allow kappa -> infinity; it is not
-needed for a solid that is 0.495, and it would add a pressure field in the
-solid the core does not have.
+and cubic triangles do not lock at this ratio the way linear ones do (which
+stiffen without bound as kappa grows); measured on chamber2d at 50 kPa
+(``docs/pneunet.md``), the quadratic elements are 4.0 % stiffer than the
+cubic ones on 0.5 mm at Poisson 0.495 against 2.4 % at 0.45 -- a mild
+volumetric stiffening -- and the default 1 mm mesh is 15 % (k = 2) / 5 %
+(k = 3) short of the converged corner rise, mostly from the re-entrant
+cavity corners.  ``order=3`` is the accurate choice; the default is the
+affordable one for the 11-chamber FSI runs on two cores.  A mixed u-p form
+would remove the volumetric stiffening; the core has no solid pressure
+field, and at 0.495 it is not needed.
 
 Paper layer (E = 6.5 GPa, nu = 0.2, 750 kg/m^3, 0.1 mm): a membrane on the
 internal interface between the two base layers
@@ -150,6 +154,10 @@ TOL = 1e-6
 
 VARIANTS = ("chamber2d", "section2d", "full3d")
 
+#: The gravity step: load increments down to 2^-GRAVITY_SPLITS of the weight (the free
+#: actuator sags by centimetres, which one Newton solve does not reach).
+GRAVITY_SPLITS = 10
+
 
 @dataclass(frozen=True)
 class Config:
@@ -175,9 +183,9 @@ class Config:
     chambers: int = param(11, "", "number of chambers (section2d, full3d; chamber2d has "
                           "one)", min=2, max=11)
     order: int = param(2, "", "polynomial order k of velocity and displacement (air "
-                       "pressure k-1); the geometry is curved to the same order",
-                       min=2, max=5)
-    h: float = param(0.0, "m", "element size in the silicone; 0 takes 0.5 mm (2D) / 2 mm "
+                       "pressure k-1); the geometry is curved to the same order (3 for "
+                       "accuracy: see the module docs on locking)", min=2, max=5)
+    h: float = param(0.0, "m", "element size in the silicone; 0 takes 1 mm (2D) / 2 mm "
                      "(3D)", min=0.0, max=0.01)
     h_air: float = param(0.0, "m", "element size in the air; 0 takes 1 mm (2D) / 3 mm (3D)",
                          min=0.0, max=0.01)
@@ -242,7 +250,7 @@ class Config:
 
     @property
     def h_solid(self) -> float:
-        return self.h or (0.5 * MM if self.dim == 2 else 2 * MM)
+        return self.h or (1 * MM if self.dim == 2 else 2 * MM)
 
     @property
     def h_fluid(self) -> float:
@@ -524,7 +532,11 @@ def name_boundaries_3d(config: Config, shape) -> None:
         on = [k for k, b in enumerate(boxes + [tube_in]) if in_box(p, *b)]
         inner = [k for k, b in enumerate(boxes + [tube_in]) if in_box(p, *b, strict=True)]
         flat_x, flat_y = _close(x0, x1), _close(y0, y1)
-        if len(on) > 1 or inner:
+        tube_side = not flat_y and all(_close(a, b) for a, b in zip(
+            (x0, x1, y0, y1, z0, z1), tube_in, strict=True))  # its centre is on the axis
+        if tube_side:
+            name = "inlet_wall"
+        elif len(on) > 1 or inner:
             name = "air_internal"
         elif on:
             name = _air_wall_name(g, on[0], flat_y and _close(c.y, g.y_top),
@@ -627,8 +639,24 @@ def build(config: Config, steady: bool = False):
     return mesh, build_problem(config, mesh, steady)
 
 
-def build_problem(config: Config, mesh, steady: bool = False):
+#: The static gravity step of an FSI run treats the air as a solid this much softer than
+#: the silicone: it only carries the air's mesh along with the silicone.
+ERSATZ_AIR = 1e-6
+
+
+def build_problem(config: Config, mesh, steady: bool = False, air_as_solid: bool = False):
+    """The problem on ``mesh``; ``air_as_solid`` (FSI meshes) the static gravity step's.
+
+    The air at rest under gravity carries no load (v = 0, p_dyn = 0: the
+    air's own weight, 1e-3 of the silicone's, is left out), so the gravity
+    step of an FSI run is the silicone's static problem, with the air region
+    as a solid :data:`ERSATZ_AIR` times softer than the silicone that moves
+    the air mesh along; the first time step then relaxes it to the harmonic
+    extension.  (The coupled steady problem converges far worse under the
+    large sag of the free actuator.)
+    """
     from workbench.fluid import FluidModel
+    from workbench.materials import StVenantKirchhoff
     from workbench.newton import NewtonSettings
     from workbench.problem import BoundaryConditions, MonolithicProblem
     from workbench.solid import PenaltyContact, SolidModel, Tie
@@ -638,7 +666,7 @@ def build_problem(config: Config, mesh, steady: bool = False):
     body = g if config.gravity else None
     # FEM: the inlet pressure on the walls.  FSI: the same follower load carries the uniform
     # part of the air pressure, p = P_inlet(t) + p_dyn (see the module docs)
-    pressure = {CAVITY_WALLS: lambda t: inlet_pressure(config, t)}
+    pressure = {} if air_as_solid else {CAVITY_WALLS: lambda t: inlet_pressure(config, t)}
     contact = ()
     if config.contact == "penalty":
         k = config.contact_penalty * 2 * C1 / config.h_solid
@@ -648,12 +676,16 @@ def build_problem(config: Config, mesh, steady: bool = False):
     if config.variant == "section2d" and config.channel_bridges:
         ties = (Tie("channel_roof", "channel_floor", bridge_stiffness(config),
                     search_distance=1.5 * CHANNEL),)
-    solid = SolidModel({"silicone": silicone(config)}, body_force=body, pressure=pressure,
+    materials = {"silicone": silicone(config)}
+    if air_as_solid:
+        materials["air"] = StVenantKirchhoff.from_young(ERSATZ_AIR * 6 * C1, 0.3)
+    solid = SolidModel(materials, body_force=body, pressure=pressure,
                        membranes={"paper": paper()}, contact=contact, ties=ties)
     fluid = None
-    if config.model == "fsi":
+    if config.model == "fsi" and not air_as_solid:
         fluid = FluidModel(rho=RHO_AIR, nu=MU_AIR / RHO_AIR, region="air")
-        bcs = BoundaryConditions(velocity_dirichlet="clamp", displacement_dirichlet="clamp")
+        bcs = BoundaryConditions(velocity_dirichlet="clamp", displacement_dirichlet="clamp",
+                                 backflow="inlet")
     else:
         bcs = BoundaryConditions(velocity_dirichlet="clamp", displacement_dirichlet="clamp")
     newton = NewtonSettings(rtol=config.newton_rtol, step_rtol=config.newton_step_rtol,
@@ -754,8 +786,8 @@ def run(config: Config, progress=None, out_dir=None):
     gravity_tip = {}
 
     def initial(log):
-        static = build_problem(config, mesh, steady=True)
-        solve_steady(static, log)
+        static = build_problem(config, mesh, steady=True, air_as_solid=True)
+        solve_steady(static, log, max_splits=GRAVITY_SPLITS, grow=True)
         _copy_state(static, problem)
         gravity_tip["dy"] = float(tip(problem.component("d"))[1])
 
@@ -792,4 +824,4 @@ SCENE = Scene(name="pneunet",
                       "(Maruthavanan et al. 2021)",
               config=Config, run=run, headline=headline,
               coarse={"variant": "chamber2d", "model": "fsi", "ramp_time": 0.1, "steps": 4,
-                      "h": 0.001, "h_air": 0.002})
+                      "order": 2, "h": 0.001, "h_air": 0.002})

@@ -1,8 +1,7 @@
 """The ``pneunet`` scene on coarse meshes: real NGSolve solves, seconds each.
 
-The coarse chamber (``chamber2d``) is the 2D single chamber with 1 mm
-elements in the silicone and 2 mm in the air; the coarse section has three
-chambers.
+Coarse: order 2, 1 mm elements in the silicone and 2 mm in the air; the
+coarse section has three chambers.
 """
 
 from __future__ import annotations
@@ -15,7 +14,7 @@ import pytest
 from models import get_scene
 from workbench.errors import ContactRequired, InputError
 
-COARSE = {"h": 0.001, "h_air": 0.002}
+COARSE = {"order": 2, "h": 0.001, "h_air": 0.002}
 
 
 def _run(**values):
@@ -83,6 +82,27 @@ def test_penalty_contact_carries_the_section_to_the_peak_pressure():
     assert q["gap_min"] < 0  # the walls are in contact ...
     assert q["gap_min"] > -0.2e-3  # ... and penetrate less than a fifth of an element
     assert q["tip_dy"] < q["tip_dy_gravity"] - 5e-3  # it bends down, towards the paper
+
+
+def test_full3d_mesh_names_every_wall():
+    from models import pneunet as pn
+
+    scene = get_scene("pneunet")
+    cfg = scene.make_config({"variant": "full3d", "chambers": 2, "h": 0.003, "h_air": 0.003})
+    mesh = pn.make_mesh(cfg)
+    names = set(mesh.GetBoundaries())
+    assert {"chamber1", "chamber2", "channel", "inlet", "inlet_wall", "clamp", "paper",
+            "gap1a", "gap1b"} <= names
+    assert set(mesh.GetMaterials()) == {"silicone", "air"}
+
+
+@pytest.mark.slow
+def test_full3d_inflates_and_bends_down():
+    res = _run(variant="full3d", model="fem", chambers=2, h=0.003, ramp_time=1.0, steps=10,
+               peak_pressure=20e3)
+    q = res.quantities
+    assert q["tip_dy"] < q["tip_dy_gravity"]
+    assert q["wall_outward"] > 0
 
 
 @pytest.mark.parametrize("name, value", [("variant", "chamber3d"), ("model", "cfd"),

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ngsolve import Grad, InnerProduct, Trace
+from ngsolve import Grad, IfPos, InnerProduct, Trace
 
 
 @dataclass(frozen=True)
@@ -120,3 +120,15 @@ def time_derivative(model: FluidModel, v, v_old, w, dt, J_mass, mesh=None):
             G = G + (1 - theta) * kin_old.J * Grad(v_old) * kin_old.Finv
         out = out - model.rho * InnerProduct(G * (d - d_old), w) / dt
     return out
+
+
+def backflow_stabilisation(model: FluidModel, v, w, area):
+    """-rho/2 min(v . n, 0) v . w per current area on an open boundary (``area`` = cof(F) N).
+
+    Where the flow enters through a do-nothing or pressure boundary the
+    convective term brings in the energy rho/2 |v|^2 (v . n) that nothing
+    bounds; this term takes it out again (directional do-nothing) and
+    vanishes where the flow leaves.  Implicit, at the level of the unknowns.
+    """
+    vn = InnerProduct(v, area)
+    return -0.5 * model.rho * IfPos(vn, 0.0, vn) * InnerProduct(v, w)

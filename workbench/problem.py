@@ -52,7 +52,7 @@ from . import solid as so
 from .compiling import compile_cf
 from .errors import DegenerateMesh
 from .extension import get_extension
-from .kinematics import MeshMap, outward_normal
+from .kinematics import MeshMap, area_vector, outward_normal
 from .linalg import direct_solver
 from .newton import Newton, NewtonSettings
 
@@ -85,6 +85,11 @@ class BoundaryConditions:
         time Parameter: the fluid's traction there is ``-P n`` (an open inlet
         or outlet driven by a pressure; ``P = 0`` is do-nothing).  Implicit
         like the pressure; the current normal and area follow the mesh map.
+    backflow:
+        Regex of open (natural or pressure) boundaries that get the
+        directional do-nothing stabilisation
+        (:func:`workbench.fluid.backflow_stabilisation`) against the energy
+        an inflow carries in through them.
     """
 
     velocity_dirichlet: str = ""
@@ -92,6 +97,7 @@ class BoundaryConditions:
     velocity: Mapping[str, VelocityBC] | None = None
     forces: Mapping[str, str] | None = None
     pressure: Mapping[str, Callable[[Parameter], CoefficientFunction]] | None = None
+    backflow: str = ""
 
 
 class _Terms:
@@ -295,6 +301,11 @@ class MonolithicProblem:
                 term = so.follower_pressure(P, d, w, self.dim, N)
                 a_s.add(regex, self.load * term if self.steady else term)
                 af_s.add(regex, term)
+            if m.convection and self.bcs.backflow:
+                N = outward_normal(self.mesh, self.bcs.backflow, rf)
+                term = fl.backflow_stabilisation(m, v, w, area_vector(d, self.dim, N))
+                a_s.add(self.bcs.backflow, term)
+                af_s.add(self.bcs.backflow, term)
             if extension is not None:
                 a.add(rf, extension(d, zt, self.mesh))
             f = so.time_function(m.body_force)

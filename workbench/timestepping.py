@@ -50,12 +50,19 @@ class SolveLog:
                 "substeps": self.substeps}
 
 
-def solve_steady(problem, log: SolveLog, max_splits: int = 4) -> None:
+#: Newton iterations within which a load increment counts as easy (``solve_steady(grow=True)``).
+EASY_ITERATIONS = 6
+
+
+def solve_steady(problem, log: SolveLog, max_splits: int = 4, grow: bool = False) -> None:
     """Steady Newton solve, with load continuation if the full load diverges.
 
     The loads (prescribed velocities, body forces, active strains through
     ``problem.load``) are applied in one step; when Newton diverges the load
-    increment is halved, up to ``max_splits`` times.
+    increment is halved, down to 2^-max_splits of the load.  With ``grow``
+    an increment that converged in at most :data:`EASY_ITERATIONS` Newton
+    iterations doubles the next one (large deformations that need small
+    increments only part of the way).
     """
     done, inc, splits = 0.0, 1.0, 0
     while done < 1.0:
@@ -69,7 +76,7 @@ def solve_steady(problem, log: SolveLog, max_splits: int = 4) -> None:
         try:
             stats = problem.solve_current()
         except NewtonDivergence:
-            if splits >= max_splits:
+            if inc <= 0.5**max_splits:
                 raise
             splits += 1
             log.load_splits = splits
@@ -78,6 +85,8 @@ def solve_steady(problem, log: SolveLog, max_splits: int = 4) -> None:
             problem.newton.invalidate()
             continue
         log.add(stats)
+        if grow and stats.iterations <= EASY_ITERATIONS:
+            inc = min(1.0, 2 * inc)
         done = target
     log.steps = 1
     log.det_F_min = problem.check_mesh(0.0, 0)
