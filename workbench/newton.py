@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from time import perf_counter
 
 from ngsolve import Norm, Projector
 
@@ -39,9 +40,18 @@ class NewtonSettings:
     structures, whose membrane residual grows quadratically along a perfectly
     good Newton step.  A failing test halves ``omega`` (down to
     ``min_damping``).  With ``reuse`` the factorised Jacobian is kept across
-    iterations and solves, and refreshed when the contraction ``theta =
-    |du_next| / |du|`` exceeds ``slow_rate`` or the test fails on an old
-    Jacobian.
+    iterations and solves and refreshed when the test fails on an old
+    Jacobian, or by the refresh rule ``refresh``:
+
+    * ``"cost"`` (default): from the contraction ``theta = |du_next| / |du|``
+      the iterations still needed with the kept factorisation are predicted,
+      ``log(target / r) / log(theta)``; at the measured seconds of one
+      iteration (residual plus solve) and of one refresh (assembly plus
+      factorisation) the refresh is taken when the kept factorisation would
+      cost more than a refresh followed by two iterations.  Where a
+      factorisation costs ten iterations this keeps Jacobians contracting
+      by up to about 0.45, where it costs two only those below about 0.05.
+    * ``"rate"``: refresh when ``theta`` exceeds ``slow_rate``.
     """
 
     rtol: float = 1e-8
@@ -52,6 +62,7 @@ class NewtonSettings:
     reuse: bool = True
     slow_rate: float = 0.25
     min_damping: float = 1.0 / 64
+    refresh: str = "cost"
 
 
 class Newton:
@@ -86,6 +97,8 @@ class Newton:
         self._x0 = vec.CreateVector()
         self._tmp = vec.CreateVector()
         self.total_factorizations = 0
+        self.seconds_factorize: float | None = None  # running means, for the refresh rule
+        self.seconds_iteration: float | None = None
 
     def residual_norm(self) -> float:
         """Evaluate the residual at the current iterate into ``self._r``; its free-dof norm."""
@@ -97,9 +110,23 @@ class Newton:
 
     def factorize(self) -> None:
         """Assemble the Jacobian at the current iterate and factorise it."""
+        t0 = perf_counter()
         self.a.AssembleLinearization(self.x.vec)
         self.inv = self.a.mat.Inverse(self.freedofs, inverse=self.solver)
         self.total_factorizations += 1
+        self.seconds_factorize = _mean(self.seconds_factorize, perf_counter() - t0)
+
+    def _should_refresh(self, contraction: float, res: float, target: float) -> bool:
+        """The refresh rule (see :class:`NewtonSettings`) after an accepted step."""
+        s = self.settings
+        if not s.reuse or contraction >= 1.0:
+            return True
+        if s.refresh == "rate" or self.seconds_factorize is None or not self.seconds_iteration:
+            return contraction > s.slow_rate
+        if contraction <= 0.0:
+            return False
+        kept = math.log(target / res) / math.log(contraction) * self.seconds_iteration
+        return kept > self.seconds_factorize + 2 * self.seconds_iteration
 
     def time_irreducible(self, repeats: int = 3) -> float:
         """Seconds of one residual evaluation plus one solve with the existing factorisation.
@@ -107,16 +134,14 @@ class Newton:
         The least work any implicit step can do; the run's wall time per step
         is reported against it.  Leaves the iterate unchanged.
         """
-        import time
-
         if self.inv is None:
             self.factorize()
         best = float("inf")
         for _ in range(repeats):
-            t0 = time.perf_counter()
+            t0 = perf_counter()
             self.residual_norm()
             self._du.data = self.inv * self._r
-            best = min(best, time.perf_counter() - t0)
+            best = min(best, perf_counter() - t0)
         return best
 
     def invalidate(self) -> None:
@@ -153,6 +178,7 @@ class Newton:
             stats.iterations += 1
             self._x0.data = self.x.vec
             while True:
+                t_it = perf_counter()
                 self.x.vec.data = self._x0 - omega * self._du
                 new = self.residual_norm()
                 if new <= target:  # converged: no monotonicity test (and no solve) needed
@@ -160,6 +186,8 @@ class Newton:
                     break
                 if math.isfinite(new):
                     self._du_bar.data = self.inv * self._r
+                    self.seconds_iteration = _mean(self.seconds_iteration,
+                                                   perf_counter() - t_it)
                     contraction = Norm(self._du_bar) / max(norm_du, 1e-300)
                     if contraction < 1 - omega / 4:
                         break
@@ -183,7 +211,7 @@ class Newton:
             omega = min(1.0, 2 * omega)
             if res <= target:
                 break
-            if not s.reuse or contraction > s.slow_rate:
+            if self._should_refresh(contraction, res, target):
                 self._factor(stats)
                 fresh = True
                 self._du.data = self.inv * self._r
@@ -200,3 +228,8 @@ class Newton:
         if not math.isfinite(res):
             raise NewtonDivergence("residual is not finite (NaN or overflow)", time=time,
                                    step=step, residuals=stats.residuals)
+
+
+def _mean(previous: float | None, value: float, weight: float = 0.2) -> float:
+    """Running mean of a timing (exponential, so it follows a changing machine load)."""
+    return value if previous is None else (1 - weight) * previous + weight * value
