@@ -63,12 +63,11 @@ CASES: dict[str, CaseData] = {
     # collapse (det F = 0.044 at t = 9.24 s), the h_min/h^2 stiffening keeps them sound.
     "FSI2": CaseData("fsi", False, 1e4, 0.4, 0.5e6, 1e3, 1e-3, 1.0, dt=0.004, end_time=12.0,
                      order=2, extension="harmonic_meshdep2"),
-    # FSI3 from rest: the flag's oscillation grows out of round-off, measured at k = 2:
-    # uy_A amplitude 4e-5 m at t = 4 s, 9e-4 m at 6 s, 3.6e-3 m at 6.9 s (doubling about
-    # every 0.45 s), so the 35 mm limit cycle is reached near t = 8.5 s; 12 s leaves
-    # several periods for the statistics.
-    "FSI3": CaseData("fsi", False, 1e3, 0.4, 2.0e6, 1e3, 1e-3, 2.0, dt=0.002, end_time=12.0,
-                     order=2),
+    # FSI3 from rest: the flag's oscillation grows out of round-off. Measured at k = 2,
+    # dt 2 ms: uy_A amplitude 4e-5 m at t = 4 s, 9e-4 m at 6 s, 4.1e-3 m at 7 s, saturated
+    # from 8.5 s on -- but on a limit cycle 37 % too small (21.97 mm; drag mean 404
+    # against 460.5): the Re = 200 flow needs k = 3 on this mesh, the default here.
+    "FSI3": CaseData("fsi", False, 1e3, 0.4, 2.0e6, 1e3, 1e-3, 2.0, dt=0.002, end_time=12.0),
 }
 
 
@@ -87,7 +86,7 @@ class Config:
     case: str = param("FSI1", "", "benchmark case", choices=CASE_NAMES)
     order: int = param(0, "", "velocity/displacement polynomial order k >= 2 (pressure "
                        "k-1), the geometry curved to the same order; 0 selects the case "
-                       "default (2 for FSI2 and FSI3, 3 otherwise)", min=0, max=6)
+                       "default (2 for FSI2, 3 otherwise)", min=0, max=6)
     level: int = param(0, "", "mesh refinement level (0 is the default mesh, each level "
                        "halves the element size)", min=0, max=4)
     dt: float = param(0.0, "s", "time step; 0 selects the case default", min=0.0)
