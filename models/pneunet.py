@@ -529,7 +529,8 @@ def name_boundaries_3d(config: Config, shape) -> None:
         boxes += [(a0, a1, b0, b1, zc - 0.5 * CHANNEL, zc + 0.5 * CHANNEL)
                   for a0, a1, b0, b1 in chan]
         tube_in = (g.inlet_x - r, g.inlet_x + r, cav[0][3], g.y_top, zc - r, zc + r)
-        on = [k for k, b in enumerate(boxes + [tube_in]) if in_box(p, *b)]
+        on = [k for k, b in enumerate(boxes + [tube_in])  # the whole face in the part's box
+              if in_box((x0, y0, z0), *b) and in_box((x1, y1, z1), *b)]
         inner = [k for k, b in enumerate(boxes + [tube_in]) if in_box(p, *b, strict=True)]
         flat_x, flat_y = _close(x0, x1), _close(y0, y1)
         tube_side = not flat_y and all(_close(a, b) for a, b in zip(

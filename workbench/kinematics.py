@@ -74,44 +74,50 @@ def outward_normal(mesh, boundaries: str, materials: str):
     """The unit normal on ``boundaries`` pointing out of the regions ``materials``.
 
     The mesh's boundary normal points out of the domain on outer boundaries
-    but has the orientation of the boundary's edge or face elsewhere (holes,
-    interfaces).  Per boundary name, a few points are pushed a small
-    distance along the mesh normal and tested for lying in ``materials``;
-    the sign found is applied to the whole boundary name.  Raises
-    ValueError when a name has both orientations or touches no such region.
+    but has the orientation of the boundary's surface elsewhere (holes,
+    interfaces), which may differ from face to face.  For every boundary
+    element the centroid is pushed a small distance along the mesh normal
+    and tested for lying in ``materials``; the sign found is kept per element
+    (a piecewise-constant surface field).  Raises ValueError when an element
+    has ``materials`` on both sides or on neither.
     """
     import numpy as np
-    from ngsolve import BND, ET, CoefficientFunction, Integrate, IntegrationRule, specialcf, x, y, z
+    from ngsolve import (
+        BND,
+        ET,
+        CoefficientFunction,
+        ElementId,
+        GridFunction,
+        IntegrationRule,
+        SurfaceL2,
+        specialcf,
+        x,
+        y,
+        z,
+    )
 
     dim = mesh.dim
     et = ET.SEGM if dim == 2 else ET.TRIG
-    pts = mesh.MapToAllElements({et: IntegrationRule(et, 1)}, BND)
+    pts = mesh.MapToAllElements({et: IntegrationRule(et, 1)}, BND)  # one per element
     X = np.asarray(CoefficientFunction((x, y, z)[:dim])(pts)).reshape(-1, dim)
     n = np.asarray(specialcf.normal(dim)(pts)).reshape(-1, dim)
-    inside = mesh.MaterialCF({materials: 1.0}, default=0.0)
-    size = Integrate(CoefficientFunction(1.0), mesh) ** (1.0 / dim)
-    eps = 1e-5 * size
-    signs = {}
-    for name in sorted(set(mesh.GetBoundaries())):
-        if not _matches(boundaries, name):
-            continue
-        mask = np.asarray(mesh.BoundaryCF({name: 1.0}, default=0.0)(pts)).ravel() > 0.5
-        found = set()
-        for Xi, ni in list(zip(X[mask], n[mask], strict=True))[:: max(1, mask.sum() // 8)]:
-            for sign in (1.0, -1.0):
-                mp = mesh(*(Xi - sign * eps * ni))
-                if mp.nr >= 0 and inside(mp) > 0.5:  # the material is behind: sign n is out
-                    found.add(sign)
-        if len(found) != 1:
-            raise ValueError(f"boundary {name!r}: cannot orient its normal out of "
-                             f"{materials!r} (found {sorted(found)})")
-        signs[name] = found.pop()
-    if not signs:
+    mask = np.asarray(mesh.BoundaryCF({boundaries: 1.0}, default=0.0)(pts)).ravel() > 0.5
+    if not mask.any():
         raise ValueError(f"no boundary matches {boundaries!r}")
-    return mesh.BoundaryCF(signs, default=0.0) * specialcf.normal(dim)
-
-
-def _matches(regex: str, name: str) -> bool:
-    import re
-
-    return re.fullmatch(regex, name) is not None
+    inside = mesh.MaterialCF({materials: 1.0}, default=0.0)
+    # a fifth of the element: past the chord of a coarse curved boundary, inside thin walls
+    eps = 0.2 * np.asarray(specialcf.mesh_size(pts)).ravel()
+    space = SurfaceL2(mesh, order=0, definedon=mesh.Boundaries(boundaries))
+    sign = GridFunction(space)
+    for i in np.flatnonzero(mask):
+        found = []
+        for s in (1.0, -1.0):
+            mp = mesh(*(X[i] - s * eps[i] * n[i]))
+            if mp.nr >= 0 and inside(mp) > 0.5:  # the material is behind: s n points out
+                found.append(s)
+        if len(found) != 1:
+            name = mesh.GetBoundaries()[mesh[ElementId(BND, int(i))].index]
+            raise ValueError(f"boundary {name!r} at {tuple(np.round(X[i], 6))}: cannot orient "
+                             f"its normal out of {materials!r} (found {found})")
+        sign.vec[space.GetDofNrs(ElementId(BND, int(i)))[0]] = found[0]
+    return sign * specialcf.normal(dim)
