@@ -17,12 +17,13 @@ K phi = omega^2 M phi of the solid linearized about the undeformed state
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import math
 import sys
 import time
 from pathlib import Path
+
+from studies.sweep_io import run_through_service, write_table
 
 SCENE = "robotic_fish"
 
@@ -98,32 +99,8 @@ def run_direct(base: dict, freqs: list[float], out: Path, progress: bool = True)
 
 
 def run_service(base: dict, freqs: list[float], out: Path, workers: int) -> list[dict]:
-    from service.client import EmbeddedService
-
-    with EmbeddedService(workers=workers) as svc:
-        client = svc.client()
-        sweep = client.submit_sweep(SCENE, {"frequency": freqs}, base=base)
-        client.wait(sweep["id"])
-        rows = client.table(sweep["id"])
-        for row in rows:
-            if row.get("job_id"):
-                try:
-                    client.download_result(row["job_id"],
-                                           out / "runs" / f"f{row['frequency']:g}.h5")
-                except Exception as err:  # noqa: BLE001 - a missing file is reported, not fatal
-                    print(f"no result for f = {row['frequency']}: {err}", file=sys.stderr)
-    return rows
-
-
-def write_table(rows: list[dict], out: Path, name: str = "table") -> None:
-    keys = []
-    for r in rows:
-        keys += [k for k in r if k not in keys]
-    with open(out / f"{name}.csv", "w", newline="") as f:
-        wr = csv.DictWriter(f, fieldnames=keys)
-        wr.writeheader()
-        wr.writerows(rows)
-    (out / f"{name}.json").write_text(json.dumps(rows, indent=1))
+    return run_through_service(SCENE, {"frequency": freqs}, base, workers,
+                               lambda row: out / "runs" / f"f{row['frequency']:g}.h5")
 
 
 def plot(rows: list[dict], out: Path, resonances: list[float], vacuum: list[dict] | None):

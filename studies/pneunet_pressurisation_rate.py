@@ -21,13 +21,14 @@ default 1 %).
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
+
+from studies.sweep_io import run_through_service, write_table
 
 SCENE = "pneunet"
 RATES = (0.05, 0.1, 0.2, 0.5, 1.0)
@@ -65,24 +66,9 @@ def run_direct(base: dict, rates, out: Path) -> list[dict]:
 
 
 def run_service(base: dict, rates, out: Path, workers: int) -> list[dict]:
-    from service.client import EmbeddedService
-
-    with EmbeddedService(workers=workers) as svc:
-        client = svc.client()
-        sweep = client.submit_sweep(SCENE, {"ramp_time": list(rates), "model": list(MODELS)},
-                                    base=base)
-        client.wait(sweep["id"])
-        rows = client.table(sweep["id"])
-        for row in rows:
-            if row.get("job_id"):
-                try:
-                    client.download_result(
-                        row["job_id"],
-                        out / "runs" / f"{run_name(row['model'], row['ramp_time'])}.h5")
-                except Exception as err:  # noqa: BLE001 - a missing file is reported, not fatal
-                    print(f"no result for {row['model']} {row['ramp_time']}: {err}",
-                          file=sys.stderr)
-    return rows
+    return run_through_service(
+        SCENE, {"ramp_time": list(rates), "model": list(MODELS)}, base, workers,
+        lambda row: out / "runs" / f"{run_name(row['model'], row['ramp_time'])}.h5")
 
 
 def load_series(out: Path, model: str, ramp: float) -> dict | None:
@@ -121,17 +107,6 @@ def verdict(rows: list[dict], out: Path, rates, tolerance: float) -> list[dict]:
     (out / "verdict.json").write_text(json.dumps({"tolerance": tolerance, "rates": result},
                                                  indent=1))
     return result
-
-
-def write_table(rows: list[dict], out: Path) -> None:
-    keys = []
-    for r in rows:
-        keys += [k for k in r if k not in keys]
-    with open(out / "table.csv", "w", newline="") as f:
-        wr = csv.DictWriter(f, fieldnames=keys)
-        wr.writeheader()
-        wr.writerows(rows)
-    (out / "table.json").write_text(json.dumps(rows, indent=1))
 
 
 def plot(out: Path, rates) -> None:
