@@ -488,8 +488,12 @@ class MonolithicProblem:
         return float(vals[i]), tuple(float(c) for c in self._coords[i])
 
     def check_mesh(self, time: float, step: int) -> float:
-        """Raise :class:`DegenerateMesh` if the mesh map is (nearly) folded."""
-        jmin, where = self.mesh_jacobian_min()
+        """Raise :class:`DegenerateMesh` if the mesh map is (nearly) folded.
+
+        Returns the smallest det F; it and its place are kept as
+        ``last_mesh_jacobian`` for whoever reports on the step.
+        """
+        jmin, where = self.last_mesh_jacobian = self.mesh_jacobian_min()
         if not jmin > self.min_mesh_jacobian:
             raise DegenerateMesh(
                 f"mesh map det(F) = {jmin:.3g} below {self.min_mesh_jacobian} at reference "

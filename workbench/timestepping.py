@@ -144,7 +144,7 @@ class TimeLoop:
             jmin = problem.check_mesh(t_new, step)
             self.log.det_F_min = min(self.log.det_F_min, jmin)
             if problem.fsi:
-                recent = (recent + [problem.mesh_jacobian_min()])[-COLLAPSE_WINDOW:]
+                recent = (recent + [problem.last_mesh_jacobian])[-COLLAPSE_WINDOW:]
             t = t_new
             after_step(step, t)
             if progress is not None:
