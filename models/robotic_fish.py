@@ -156,7 +156,7 @@ class Config:
                                        max=1000)
     extension: str = param("harmonic_meshdep", "", "mesh extension operator in the fluid",
                            choices=("harmonic_meshdep", "harmonic_meshdep2", "harmonic_jacobian",
-                                    "harmonic"))
+                                    "harmonic", "pseudo_solid"))
     newton_step_rtol: float = param(1e-8, "", "Newton tolerance of later time steps: "
                                     "residual reduction from the extrapolated start (strict: "
                                     "the actuation increment dominates the start residual of "
@@ -533,9 +533,32 @@ def run(config: Config, progress=None, out_dir=None):
                       progress=progress)
 
 
+def accuracy_ladder(base: dict):
+    """The accuracy study's ladder: the 2D fish in vacuum at 5 Hz, two cycles (one ramped in,
+    one measured), order 2 and 3, body_h 4, 2, 1 mm, 40, 80 and 160 steps per cycle.
+
+    Errors against the finest rung (no published value); the observed order along
+    body_h at k = 2 and 80 steps per cycle.
+    """
+    from workbench.ladder import LadderSpec
+
+    fixed = {"dim": 2, "fluid": False, "frequency": 5.0, "cycles": 2.0, "ramp_cycles": 1.0,
+             "average_cycles": 1, **dict(base)}
+
+    def rung(k, h_mm, steps):
+        return (f"k{k} h{h_mm:g} s{steps}",
+                {"order": k, "body_h": h_mm * MM, "steps_per_cycle": steps})
+
+    rungs = (rung(2, 4, 80), rung(2, 2, 80), rung(2, 1, 80), rung(3, 4, 80), rung(3, 2, 80),
+             rung(2, 2, 40), rung(2, 2, 160))
+    return LadderSpec(base=fixed, rungs=rungs, quantities=("tail_amplitude", "tail_frequency"),
+                      sequence=("k2 h4 s80", "k2 h2 s80", "k2 h1 s80"))
+
+
 SCENE = Scene(name="robotic_fish",
               summary="MFC-driven soft robotic fish, head clamped in FC-3283 (Zhao et al. 2014)",
               config=Config, run=run, headline=headline,
               coarse={"dim": 2, "fluid": False, "order": 2, "frequency": 5.0,
                       "cycles": 1.5, "average_cycles": 1, "ramp_cycles": 0.5,
-                      "body_h": 0.004})
+                      "body_h": 0.004},
+              ladder=accuracy_ladder)

@@ -100,7 +100,8 @@ class Config:
     extension: str = param("auto", "", "mesh extension operator in the fluid; auto selects "
                            "the case default (harmonic_meshdep2 for FSI2, harmonic_meshdep "
                            "otherwise)",
-                           choices=("auto", "harmonic_meshdep", "harmonic_meshdep2", "harmonic"))
+                           choices=("auto", "harmonic_meshdep", "harmonic_meshdep2", "harmonic",
+                                    "harmonic_jacobian", "pseudo_solid"))
     newton_rtol: float = param(1e-8, "", "Newton tolerance of steady solves and first "
                                "steps: residual reduction", min=0.0, min_exclusive=True,
                                max=1e-2)

@@ -45,3 +45,29 @@ def test_compression_stiffening_keeps_the_mesh_map_more_regular():
         dets.append(_min_det(mesh, gf))
     plain, stiffened = dets
     assert 0.0 < plain < 0.1 and stiffened > 0.4  # measured: 0.072 and 0.427
+
+
+def test_pseudo_solid_turns_a_rotated_edge_into_a_rigid_rotation():
+    """Frame indifference: one edge turned by 40 degrees, the others free.  The pseudo-solid
+    rotates the whole square rigidly (det F = 1); the harmonic extension, which charges a
+    rotation like any other gradient, folds the far corner (measured det F min -0.72)."""
+    mesh = Mesh(unit_square.GenerateMesh(maxh=0.1))
+    V = VectorH1(mesh, order=2, dirichlet="left")
+    d, z = V.TnT()
+    c, s = np.cos(np.radians(40)), np.sin(np.radians(40))
+    rotation = CoefficientFunction(((c - 1) * x - s * y, s * x + (c - 1) * y))
+    dets = {}
+    for name in ("harmonic_meshdep", "pseudo_solid"):
+        gf = GridFunction(V)
+        gf.Set(rotation, definedon=mesh.Boundaries("left"))
+        a = BilinearForm(V)
+        a += get_extension(name)(d, z, mesh) / SCALE * dx
+        Newton(a, None, gf, V.FreeDofs(), "umfpack").solve()
+        dets[name] = _min_det(mesh, gf)
+        if name == "pseudo_solid":
+            exact = GridFunction(V)
+            exact.Set(rotation)
+            exact.vec.data -= gf.vec
+            assert np.max(np.abs(exact.vec.FV().NumPy())) < 1e-6
+    assert dets["harmonic_meshdep"] < 0.0
+    assert abs(dets["pseudo_solid"] - 1.0) < 1e-6

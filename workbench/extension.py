@@ -80,6 +80,28 @@ def harmonic_jacobian(d, z, mesh):
     return SCALE * (1.0 / (h * J * J)) * InnerProduct(Grad(d), Grad(z))
 
 
+@register("pseudo_solid")
+def pseudo_solid(d, z, mesh):
+    """Neo-Hookean pseudo-solid with stiffness 1/h: P(F) : grad z, F = I + grad d.
+
+    W = (tr C - dim - 2 ln J) / 2 + (ln J)^2 / 2 (shear modulus and Lame
+    constant 1, scaled by 1/h as :func:`harmonic_meshdep`).  Unlike the
+    harmonic extensions it is frame-indifferent: a finite rotation of the
+    cells next to the solid costs no energy, so the fluid at the tip of a
+    thin plate that rotates as it sweeps turns with it instead of being
+    sheared, and the log J terms resist compression without bound.  For
+    small motions it is linear elasticity with Poisson ratio 1/4 (2D).
+    """
+    from ngsolve import Det, Id, Inv, log
+
+    h = specialcf.mesh_size
+    F = Id(mesh.dim) + Grad(d)
+    J = Det(F)
+    Finv_T = Inv(F).trans
+    P = F - Finv_T + log(J) * Finv_T
+    return SCALE * (1.0 / h) * InnerProduct(P, Grad(z))
+
+
 def smallest_element_size(mesh) -> float:
     """The smallest ``specialcf.mesh_size`` over the mesh's elements."""
     import numpy as np
