@@ -133,9 +133,36 @@ def robotic_fish_cases() -> list[Case]:
     return cases
 
 
+def pneunet_cases() -> list[Case]:
+    """The actuator: a 0.01 s ramp (a hundred times the default) and twice the peak pressure.
+
+    Each against the default (1 s, 50 kPa), in the FSI model and the FEM baseline, on the
+    single chamber and on the three-chamber section of the pressurisation sweep.
+    """
+    cases = []
+    variants = (("chamber2d", {"variant": "chamber2d"}, "the single chamber"),
+                ("section3", {"variant": "section2d", "chambers": 3},
+                 "the three-chamber section"))
+    loads = (("baseline", {}, "the default ramp (1 s to 50 kPa)"),
+             ("ramp0.01", {"ramp_time": 0.01}, "a 0.01 s ramp to 50 kPa"),
+             ("peak2x", {"peak_pressure": 100e3}, "twice the peak pressure, 100 kPa in 1 s"))
+    for vname, vparams, vwhat in variants:
+        for lname, lparams, lwhat in loads:
+            for model in ("fsi", "fem"):
+                name = f"pneunet_{vname}_{lname}"
+                cases.append(Case(f"{name}_{model}", "pneunet",
+                                  {**vparams, **lparams, "model": model},
+                                  f"{vwhat}, {model.upper()}, {lwhat}",
+                                  compare_with=f"{name}_fem" if model == "fsi" else None))
+    cases.append(Case("pneunet_rejected_pressure_step", "pneunet",
+                      {"variant": "chamber2d", "ramp_time": 0.0},
+                      "a pressure step (ramp_time = 0) instead of a ramp"))
+    return cases
+
+
 #: The catalogue of each scene (a scene module adds its cases here when it lands).
 CATALOGUES = {"turek_hron": turek_hron_cases, "soft_eel": soft_eel_cases,
-              "robotic_fish": robotic_fish_cases}
+              "robotic_fish": robotic_fish_cases, "pneunet": pneunet_cases}
 
 
 def catalogue() -> list[Case]:
