@@ -820,9 +820,30 @@ def run(config: Config, progress=None, out_dir=None):
     return finish_run(rec, config, record, quantities, progress=progress, initial=initial)
 
 
+#: Element sizes (m) of the accuracy ladder, each half the one before.
+LADDER_H = (1 * MM, 0.5 * MM, 0.25 * MM)
+
+
+def accuracy_ladder(base: dict):
+    """The accuracy study's ladder: chamber2d, order 2 and 3 on 1, 0.5 and 0.25 mm elements.
+
+    The FEM baseline by default (``--set model=fsi`` for the coupled model; the air
+    is meshed as finely as the silicone), the default 1 s ramp to 50 kPa; errors against
+    the finest rung (no published value), the observed order along the k = 2 sequence.
+    """
+    from workbench.ladder import LadderSpec
+
+    fixed = {"variant": "chamber2d", "model": "fem", **dict(base)}
+    rungs = tuple((f"k{k} h{h / MM:g}", {"order": k, "h": h, "h_air": h})
+                  for k in (2, 3) for h in LADDER_H)
+    return LadderSpec(base=fixed, rungs=rungs, quantities=("tip_dy", "tip_dx", "wall_outward"),
+                      sequence=tuple(f"k2 h{h / MM:g}" for h in LADDER_H))
+
+
 SCENE = Scene(name="pneunet",
               summary="PneuNets soft pneumatic bending actuator with the air inside "
                       "(Maruthavanan et al. 2021)",
               config=Config, run=run, headline=headline,
               coarse={"variant": "chamber2d", "model": "fsi", "ramp_time": 0.1, "steps": 4,
-                      "order": 2, "h": 0.001, "h_air": 0.002})
+                      "order": 2, "h": 0.001, "h_air": 0.002},
+              ladder=accuracy_ladder)
