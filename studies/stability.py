@@ -154,6 +154,14 @@ def pneunet_cases() -> list[Case]:
                                   {**vparams, **lparams, "model": model},
                                   f"{vwhat}, {model.upper()}, {lwhat}",
                                   compare_with=f"{name}_fem" if model == "fsi" else None))
+    for model in ("fsi", "fem"):  # is it the penalty? ten times stiffer contact
+        cases.append(Case(f"pneunet_section3_peak2x_penalty300_{model}", "pneunet",
+                          {"variant": "section2d", "chambers": 3, "peak_pressure": 100e3,
+                           "contact_penalty": 300.0, "model": model},
+                          f"the three-chamber section, {model.upper()}, 100 kPa in 1 s, "
+                          "contact penalty 300 (ten times the default)",
+                          compare_with="pneunet_section3_peak2x_penalty300_fem"
+                          if model == "fsi" else None))
     cases.append(Case("pneunet_rejected_pressure_step", "pneunet",
                       {"variant": "chamber2d", "ramp_time": 0.0},
                       "a pressure step (ramp_time = 0) instead of a ramp"))
