@@ -820,22 +820,27 @@ def run(config: Config, progress=None, out_dir=None):
     return finish_run(rec, config, record, quantities, progress=progress, initial=initial)
 
 
-#: Element sizes (m) of the accuracy ladder, each half the one before.
+#: Element sizes (m) of the accuracy ladder, each half the one before; k = 3 adds a finer
+#: one, the reference.
 LADDER_H = (1 * MM, 0.5 * MM, 0.25 * MM)
+LADDER_H_REFERENCE = 0.125 * MM
 
 
 def accuracy_ladder(base: dict):
-    """The accuracy study's ladder: chamber2d, order 2 and 3 on 1, 0.5 and 0.25 mm elements.
+    """The accuracy study's ladder: chamber2d, order 2 on 1, 0.5, 0.25 mm elements, order 3
+    on those and 0.125 mm.
 
     The FEM baseline by default (``--set model=fsi`` for the coupled model; the air
     is meshed as finely as the silicone), the default 1 s ramp to 50 kPa; errors against
-    the finest rung (no published value), the observed order along the k = 2 sequence.
+    the finest rung (k = 3 on 0.125 mm: there is no published value), the observed order
+    along the k = 2 sequence.
     """
     from workbench.ladder import LadderSpec
 
     fixed = {"variant": "chamber2d", "model": "fem", **dict(base)}
+    sizes = {2: LADDER_H, 3: (*LADDER_H, LADDER_H_REFERENCE)}
     rungs = tuple((f"k{k} h{h / MM:g}", {"order": k, "h": h, "h_air": h})
-                  for k in (2, 3) for h in LADDER_H)
+                  for k in (2, 3) for h in sizes[k])
     return LadderSpec(base=fixed, rungs=rungs, quantities=("tip_dy", "tip_dx", "wall_outward"),
                       sequence=tuple(f"k2 h{h / MM:g}" for h in LADDER_H))
 
