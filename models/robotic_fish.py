@@ -148,8 +148,10 @@ class Config:
     time_scheme: str = param("shifted_crank_nicolson", "", "time discretisation",
                              choices=("implicit_euler", "crank_nicolson",
                                       "shifted_crank_nicolson"))
-    theta_shift: float = param(1.0, "1/s", "c of the shifted Crank-Nicolson scheme, "
-                               "theta = 1/2 + c dt", min=0.0)
+    theta_shift: float = param(4.0, "1/s", "c of the shifted Crank-Nicolson scheme, "
+                               "theta = 1/2 + c dt (4: the laminate's stiff high modes "
+                               "lose about 1 - exp(-4c/f) of their amplitude per drive "
+                               "cycle, the driven bending mode about 40 c f dt^2)", min=0.0)
     newton_rtol: float = param(1e-8, "", "Newton tolerance: residual reduction per solve",
                                min=0.0, min_exclusive=True, max=1e-2)
     newton_max_iterations: int = param(25, "", "Newton iteration limit per solve", min=1,
