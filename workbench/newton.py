@@ -31,7 +31,12 @@ class NewtonSettings:
     and a reduction by ``step_rtol`` puts the iteration error well below the
     scheme's own truncation error, O(dt^3).  A correction below ``utol``
     times the iterate is round-off: the solve stops there (stiff, nearly
-    incompressible solids reach that floor above ``rtol``).
+    incompressible solids reach that floor above ``rtol``).  For the same
+    reason no solve is asked to go below ``floor_rtol`` times the largest
+    start residual this solver has seen: a time step whose extrapolated
+    start is already nearly exact (a stiff laminate at the turning point of
+    its swing) would otherwise be asked for a reduction below the residual's
+    round-off.
 
     Steps are controlled by the affine-invariant natural monotonicity test:
     a step ``x - omega du`` is accepted when the simplified correction
@@ -63,6 +68,7 @@ class NewtonSettings:
     slow_rate: float = 0.25
     min_damping: float = 1.0 / 64
     refresh: str = "cost"
+    floor_rtol: float = 1e-10
 
 
 class Newton:
@@ -97,6 +103,7 @@ class Newton:
         self._x0 = vec.CreateVector()
         self._tmp = vec.CreateVector()
         self.total_factorizations = 0
+        self.residual_scale = 0.0  # largest start residual so far (the round-off floor's scale)
         self.seconds_factorize: float | None = None  # running means, for the refresh rule
         self.seconds_iteration: float | None = None
 
@@ -116,8 +123,13 @@ class Newton:
         self.total_factorizations += 1
         self.seconds_factorize = _mean(self.seconds_factorize, perf_counter() - t0)
 
-    def _should_refresh(self, contraction: float, res: float, target: float) -> bool:
-        """The refresh rule (see :class:`NewtonSettings`) after an accepted step."""
+    def _should_refresh(self, contraction: float, res: float, target: float,
+                        iterations_left: int) -> bool:
+        """The refresh rule (see :class:`NewtonSettings`) after an accepted step.
+
+        Under the cost rule a kept factorisation that would need more
+        iterations than the solve has left is refreshed whatever the cost.
+        """
         s = self.settings
         if not s.reuse or contraction >= 1.0:
             return True
@@ -125,8 +137,10 @@ class Newton:
             return contraction > s.slow_rate
         if contraction <= 0.0:
             return False
-        kept = math.log(target / res) / math.log(contraction) * self.seconds_iteration
-        return kept > self.seconds_factorize + 2 * self.seconds_iteration
+        needed = math.log(target / res) / math.log(contraction)
+        if needed >= iterations_left:
+            return True
+        return needed * self.seconds_iteration > self.seconds_factorize + 2 * self.seconds_iteration
 
     def time_irreducible(self, repeats: int = 3) -> float:
         """Seconds of one residual evaluation plus one solve with the existing factorisation.
@@ -159,7 +173,9 @@ class Newton:
         res = self.residual_norm()
         stats.residuals.append(res)
         self._check_finite(res, stats, time, step)
-        target = max(s.atol, (s.rtol if rtol is None else rtol) * res)
+        self.residual_scale = max(self.residual_scale, res)
+        target = max(s.atol, (s.rtol if rtol is None else rtol) * res,
+                     s.floor_rtol * self.residual_scale)
         if res <= target:
             return stats
         fresh = False
@@ -211,7 +227,8 @@ class Newton:
             omega = min(1.0, 2 * omega)
             if res <= target:
                 break
-            if self._should_refresh(contraction, res, target):
+            if self._should_refresh(contraction, res, target,
+                                    s.max_iterations - stats.iterations):
                 self._factor(stats)
                 fresh = True
                 self._du.data = self.inv * self._r
