@@ -178,7 +178,8 @@ class Config:
     newton_max_iterations: int = param(25, "", "Newton iteration limit per solve", min=1,
                                        max=1000)
     extension: str = param("harmonic_meshdep", "", "mesh extension operator in the fluid",
-                           choices=("harmonic_meshdep", "harmonic"))
+                           choices=("harmonic_meshdep", "harmonic", "harmonic_meshdep2",
+                                    "harmonic_jacobian", "pseudo_solid"))
     vtk: bool = param(False, "", "write fields to VTK (.vtu + .pvd) in the output directory")
     vtk_every: int = param(10, "", "write VTK every n-th time step", min=1)
 
