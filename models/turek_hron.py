@@ -63,11 +63,12 @@ CASES: dict[str, CaseData] = {
     # collapse (det F = 0.044 at t = 9.24 s), the h_min/h^2 stiffening keeps them sound.
     "FSI2": CaseData("fsi", False, 1e4, 0.4, 0.5e6, 1e3, 1e-3, 1.0, dt=0.004, end_time=12.0,
                      order=2, extension="harmonic_meshdep2"),
-    # FSI3 from rest: the flag's oscillation grows out of round-off. Measured at k = 2,
-    # dt 2 ms: uy_A amplitude 4e-5 m at t = 4 s, 9e-4 m at 6 s, 4.1e-3 m at 7 s, saturated
-    # from 8.5 s on -- but on a limit cycle 37 % too small (21.97 mm; drag mean 404
-    # against 460.5): the Re = 200 flow needs k = 3 on this mesh, the default here.
-    "FSI3": CaseData("fsi", False, 1e3, 0.4, 2.0e6, 1e3, 1e-3, 2.0, dt=0.002, end_time=12.0),
+    # FSI3 from rest: the oscillation grows out of round-off. At k = 2 (dt 2 ms) it saturated
+    # from 8.5 s on a limit cycle 37 % too small (21.97 mm); at k = 3 it grows from t = 3 s and
+    # is periodic from 5 s on (uy_A amplitude 34.97 mm, 0.07 %), so 6.5 s suffice. The 1/h
+    # extension lets the flag's trailing corner cells collapse there (det F 0.035 at 4.03 s).
+    "FSI3": CaseData("fsi", False, 1e3, 0.4, 2.0e6, 1e3, 1e-3, 2.0, dt=0.002, end_time=6.5,
+                     extension="harmonic_meshdep2"),
 }
 
 
@@ -98,8 +99,8 @@ class Config:
     theta_shift: float = param(1.0, "1/s", "c of the shifted Crank-Nicolson scheme, "
                                "theta = 1/2 + c dt", min=0.0)
     extension: str = param("auto", "", "mesh extension operator in the fluid; auto selects "
-                           "the case default (harmonic_meshdep2 for FSI2, harmonic_meshdep "
-                           "otherwise)",
+                           "the case default (harmonic_meshdep2 for FSI2 and FSI3, "
+                           "harmonic_meshdep otherwise)",
                            choices=("auto", "harmonic_meshdep", "harmonic_meshdep2", "harmonic",
                                     "harmonic_jacobian", "pseudo_solid"))
     newton_rtol: float = param(1e-8, "", "Newton tolerance of steady solves and first "
