@@ -53,6 +53,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from workbench.errors import InputError
+from workbench.extension import EXTENSIONS
 from workbench.params import as_dict, param
 from workbench.scene import Scene
 
@@ -157,8 +158,7 @@ class Config:
     newton_max_iterations: int = param(25, "", "Newton iteration limit per solve", min=1,
                                        max=1000)
     extension: str = param("harmonic_meshdep", "", "mesh extension operator in the fluid",
-                           choices=("harmonic_meshdep", "harmonic_meshdep2", "harmonic_jacobian",
-                                    "harmonic", "pseudo_solid"))
+                           choices=tuple(EXTENSIONS))
     newton_step_rtol: float = param(1e-8, "", "Newton tolerance of later time steps: "
                                     "residual reduction from the extrapolated start (strict: "
                                     "the actuation increment dominates the start residual of "

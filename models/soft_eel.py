@@ -88,6 +88,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from workbench.errors import InputError
+from workbench.extension import EXTENSIONS
 from workbench.params import as_dict, param
 from workbench.scene import Scene
 
@@ -178,8 +179,7 @@ class Config:
     newton_max_iterations: int = param(25, "", "Newton iteration limit per solve", min=1,
                                        max=1000)
     extension: str = param("harmonic_meshdep", "", "mesh extension operator in the fluid",
-                           choices=("harmonic_meshdep", "harmonic", "harmonic_meshdep2",
-                                    "harmonic_jacobian", "pseudo_solid"))
+                           choices=tuple(EXTENSIONS))
     vtk: bool = param(False, "", "write fields to VTK (.vtu + .pvd) in the output directory")
     vtk_every: int = param(10, "", "write VTK every n-th time step", min=1)
 

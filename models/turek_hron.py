@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from workbench.errors import InputError
+from workbench.extension import EXTENSIONS
 from workbench.params import as_dict, make_config, param
 from workbench.scene import Scene
 
@@ -101,8 +102,7 @@ class Config:
     extension: str = param("auto", "", "mesh extension operator in the fluid; auto selects "
                            "the case default (harmonic_meshdep2 for FSI2 and FSI3, "
                            "harmonic_meshdep otherwise)",
-                           choices=("auto", "harmonic_meshdep", "harmonic_meshdep2", "harmonic",
-                                    "harmonic_jacobian", "pseudo_solid"))
+                           choices=("auto", *EXTENSIONS))
     newton_rtol: float = param(1e-8, "", "Newton tolerance of steady solves and first "
                                "steps: residual reduction", min=0.0, min_exclusive=True,
                                max=1e-2)

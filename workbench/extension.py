@@ -9,13 +9,14 @@ The integrand is scaled by a tiny factor :data:`SCALE`: the interface rows
 of the displacement are shared with the solid's kinematic equation, and the
 extension must not perturb it.  The scaling leaves the extension itself
 unchanged (its rows are homogeneous).
+
+NGSolve is imported inside the operators, so that scene configurations can
+list :data:`EXTENSIONS` as their choices without loading it.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-
-from ngsolve import Grad, InnerProduct, specialcf
 
 #: Weight of the extension rows relative to the physical equations.
 SCALE = 1e-12
@@ -37,6 +38,8 @@ def register(name: str):
 @register("harmonic")
 def harmonic(d, z, mesh):
     """Plain harmonic extension: (grad d, grad z)."""
+    from ngsolve import Grad, InnerProduct
+
     return SCALE * InnerProduct(Grad(d), Grad(z))
 
 
@@ -47,6 +50,8 @@ def harmonic_meshdep(d, z, mesh):
     The larger elements away from the interface absorb the deformation, which
     keeps the finely resolved boundary layer next to the solid intact.
     """
+    from ngsolve import Grad, InnerProduct, specialcf
+
     h = specialcf.mesh_size
     return SCALE * (1.0 / h) * InnerProduct(Grad(d), Grad(z))
 
@@ -59,6 +64,8 @@ def harmonic_meshdep2(d, z, mesh):
     stiff as with :func:`harmonic_meshdep`, larger ones much softer, so that a
     large motion of a refined corner is carried by the coarse far field.
     """
+    from ngsolve import Grad, InnerProduct, specialcf
+
     h = specialcf.mesh_size
     return SCALE * (smallest_element_size(mesh) / h**2) * InnerProduct(Grad(d), Grad(z))
 
@@ -73,7 +80,7 @@ def harmonic_jacobian(d, z, mesh):
     crushing them.  The stiffness depends on the displacement, so Newton
     linearises it with the rest of the system.
     """
-    from ngsolve import Det, Id
+    from ngsolve import Det, Grad, Id, InnerProduct, specialcf
 
     h = specialcf.mesh_size
     J = Det(Id(mesh.dim) + Grad(d))
@@ -92,7 +99,7 @@ def pseudo_solid(d, z, mesh):
     sheared, and the log J terms resist compression without bound.  For
     small motions it is linear elasticity with Poisson ratio 1/4 (2D).
     """
-    from ngsolve import Det, Id, Inv, log
+    from ngsolve import Det, Grad, Id, InnerProduct, Inv, log, specialcf
 
     h = specialcf.mesh_size
     F = Id(mesh.dim) + Grad(d)
@@ -105,7 +112,7 @@ def pseudo_solid(d, z, mesh):
 def smallest_element_size(mesh) -> float:
     """The smallest ``specialcf.mesh_size`` over the mesh's elements."""
     import numpy as np
-    from ngsolve import ET, VOL, IntegrationRule
+    from ngsolve import ET, VOL, IntegrationRule, specialcf
 
     et = ET.TRIG if mesh.dim == 2 else ET.TET
     pts = mesh.MapToAllElements({et: IntegrationRule(et, 0)}, VOL)
