@@ -68,7 +68,9 @@ CASES: dict[str, CaseData] = {
     # from 8.5 s on a limit cycle 37 % too small (21.97 mm); at k = 3 it grows from t = 3 s and
     # is periodic from 5 s on (uy_A amplitude 34.97 mm, 0.07 %), so 6.5 s suffice. The 1/h
     # extension lets the flag's trailing corner cells collapse there (det F 0.035 at 4.03 s).
-    "FSI3": CaseData("fsi", False, 1e3, 0.4, 2.0e6, 1e3, 1e-3, 2.0, dt=0.002, end_time=6.5,
+    # dt 4 ms (45 steps per flag period) gives the same four values as 2 ms to 0.06 % (0.3 %
+    # for the lift amplitude) in half the steps.
+    "FSI3": CaseData("fsi", False, 1e3, 0.4, 2.0e6, 1e3, 1e-3, 2.0, dt=0.004, end_time=6.5,
                      extension="harmonic_meshdep2"),
 }
 
