@@ -41,3 +41,41 @@ def test_without_the_floor_the_same_solve_stalls_in_round_off():
     newton = _stiff_problem(floor_rtol=0.0)
     with pytest.raises(NewtonDivergence):
         newton.solve()
+
+
+@pytest.mark.parametrize("solver", ["umfpack", "pardiso"])
+def test_a_refresh_refactorises_the_kept_pattern_exactly(solver):
+    """A refresh of the same sparsity reuses the solver's analysis (numeric refactorisation
+    only) and solves the new Jacobian, not the old one, to round-off."""
+    from workbench.linalg import solver_available
+
+    if not solver_available(solver):
+        pytest.skip(f"{solver} is not available here")
+    mesh = Mesh(unit_square.GenerateMesh(maxh=0.1))
+    V = H1(mesh, order=2, dirichlet=".*")
+    u, v = V.TnT()
+    a = BilinearForm(V)
+    a += (grad(u) * grad(v) + 50 * u**3 * v + 5 * grad(u)[0] * u * v) * dx  # nonsymmetric
+    f = LinearForm(V)
+    f += -v * dx
+    f.Assemble()
+    gf = GridFunction(V)
+    newton = Newton(a, f, gf, V.FreeDofs(), solver)
+    newton.factorize()
+    first = newton.inv
+    free = np.array(list(V.FreeDofs()), dtype=bool)
+    gf.vec.FV().NumPy()[free] = 0.5 + 0.1 * np.random.default_rng(1).standard_normal(free.sum())
+    newton.factorize()
+    assert newton.inv is first  # refactorised in place
+    newton.residual_norm()
+    du = gf.vec.CreateVector()
+    du.data = newton.inv * newton._r
+    check = gf.vec.CreateVector()
+    check.data = a.mat * du - newton._r
+    rel = np.linalg.norm(check.FV().NumPy()[free]) / np.linalg.norm(newton._r.FV().NumPy()[free])
+    assert rel < 1e-10
+    newton.invalidate(pattern=True)  # e.g. new contact pairs: a new factorisation
+    newton.factorize()
+    assert newton.inv is not first
+    stats = newton.solve()
+    assert stats.residuals[-1] <= 1e-8 * stats.residuals[0]

@@ -5,11 +5,13 @@ from __future__ import annotations
 import functools
 import os
 
-#: Solver used when none is asked for.  UMFPACK factorised the FSI1 Jacobian
-#: (51k unknowns) in 1.19 s against 1.52 s for MKL PARDISO through NGSolve's
-#: wrapper on the 2-core reference machine, so it stays the default; set
-#: ``FSI_WORKBENCH_SOLVER=pardiso`` to choose PARDISO where it is faster.
-DEFAULT_SOLVER = "umfpack"
+#: Solvers in order of preference.  MKL PARDISO (the ``mkl`` extra) first: a new
+#: factorisation of the FSI3 Jacobian (k = 3, 54k unknowns, two threads) takes it
+#: 1.6 s against UMFPACK's 1.2 s, but a numeric refactorisation of the same
+#: pattern, which is what Newton's refreshes are, 0.2 s against 1.0-1.5 s, and a
+#: solve 0.13-0.17 s against 0.15-0.21 s.  UMFPACK (always built into NGSolve)
+#: otherwise.
+PREFERRED_SOLVERS = ("pardiso", "umfpack")
 
 
 @functools.cache
@@ -30,6 +32,9 @@ def solver_available(name: str) -> bool:
 
 
 def direct_solver() -> str:
-    """The solver to use: ``FSI_WORKBENCH_SOLVER`` if set and usable, else the default."""
-    name = os.environ.get("FSI_WORKBENCH_SOLVER", DEFAULT_SOLVER)
-    return name if solver_available(name) else "umfpack"
+    """The solver to use: ``FSI_WORKBENCH_SOLVER`` if set and usable, else the first
+    usable one of :data:`PREFERRED_SOLVERS` (detected, not assumed)."""
+    asked = os.environ.get("FSI_WORKBENCH_SOLVER")
+    if asked and solver_available(asked):
+        return asked
+    return next((name for name in PREFERRED_SOLVERS if solver_available(name)), "umfpack")

@@ -590,7 +590,7 @@ class MonolithicProblem:
             self.pair_loads.update(self.component("d", old=old))
         if self.contact is not None and self.contact.pairs:
             self.contact.update(self.component("d"))
-            self.newton.invalidate()  # new pairs: the factorised Jacobian is out of date
+            self.newton.invalidate(pattern=True)  # new pairs: a new Jacobian, maybe a new pattern
 
     def solve_current(self, step: int = 0):
         """Newton solve at the current time level; returns :class:`NewtonStats`.
