@@ -5,13 +5,15 @@ from __future__ import annotations
 import functools
 import os
 
-#: Solvers in order of preference.  MKL PARDISO (the ``mkl`` extra) first: a new
-#: factorisation of the FSI3 Jacobian (k = 3, 54k unknowns, two threads) takes it
-#: 1.6 s against UMFPACK's 1.2 s, but a numeric refactorisation of the same
-#: pattern, which is what Newton's refreshes are, 0.2 s against 1.0-1.5 s, and a
-#: solve 0.13-0.17 s against 0.15-0.21 s.  UMFPACK (always built into NGSolve)
-#: otherwise.
-PREFERRED_SOLVERS = ("pardiso", "umfpack")
+#: Solvers in order of preference.  UMFPACK (always built into NGSolve) first.
+#: MKL PARDISO (the ``mkl`` extra, ``FSI_WORKBENCH_SOLVER=pardiso``) refactorises
+#: the FSI3 Jacobian (k = 3, 54k unknowns) numerically in 0.2 s against UMFPACK's
+#: 1.0-1.5 s, but its static pivoting perturbs the tiny pivots of the mesh
+#: extension's rows (weighted by 1e-12, :data:`workbench.extension.SCALE`): on
+#: FSI2 a refreshed Jacobian then gave a Newton correction 500 times too large
+#: (|du| 117 against 0.22) although the linear residual was 1e-12, and the run
+#: stopped at t = 1.8 s, where UMFPACK's partial pivoting carries on.
+PREFERRED_SOLVERS = ("umfpack",)
 
 
 @functools.cache
