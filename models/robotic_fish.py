@@ -157,8 +157,14 @@ class Config:
                                min=0.0, min_exclusive=True, max=1e-2)
     newton_max_iterations: int = param(25, "", "Newton iteration limit per solve", min=1,
                                        max=1000)
-    extension: str = param("harmonic_meshdep", "", "mesh extension operator in the fluid",
+    extension: str = param("pseudo_solid", "", "mesh extension operator in the fluid (the "
+                           "pseudo-solid turns the cells at the tail tip with it; the "
+                           "harmonic ones shear them until they collapse)",
                            choices=tuple(EXTENSIONS))
+    smagorinsky: float = param(0.1, "", "Smagorinsky constant C_s of an eddy viscosity "
+                               "(C_s h)^2 |S| for the flow the mesh does not resolve at the "
+                               "tail (without it the 3 Hz run stops at t = 0.30 s); 0: none",
+                               min=0.0, max=1.0)
     newton_step_rtol: float = param(1e-8, "", "Newton tolerance of later time steps: "
                                     "residual reduction from the extrapolated start (strict: "
                                     "the actuation increment dominates the start residual of "
@@ -454,7 +460,8 @@ def build(config: Config):
     solid = SolidModel(materials(config.dim), active_strain=active_strains(config))
     fluid = None
     if config.fluid:
-        fluid = FluidModel(rho=RHO_FLUID, nu=MU_FLUID / RHO_FLUID)
+        fluid = FluidModel(rho=RHO_FLUID, nu=MU_FLUID / RHO_FLUID,
+                           smagorinsky=config.smagorinsky)
         bcs = BoundaryConditions(velocity_dirichlet="wall|clamp",
                                  displacement_dirichlet="wall|opening|clamp",
                                  forces={"fish": "interface|clamp"})

@@ -180,6 +180,9 @@ class Config:
                                        max=1000)
     extension: str = param("harmonic_meshdep", "", "mesh extension operator in the fluid",
                            choices=tuple(EXTENSIONS))
+    smagorinsky: float = param(0.0, "", "Smagorinsky constant C_s of an eddy viscosity "
+                               "(C_s h)^2 |S| for flow the mesh does not resolve; 0: none",
+                               min=0.0, max=1.0)
     vtk: bool = param(False, "", "write fields to VTK (.vtu + .pvd) in the output directory")
     vtk_every: int = param(10, "", "write VTK every n-th time step", min=1)
 
@@ -483,7 +486,8 @@ def build(c: Config, speed=None):
     fluid = None
     if c.fluid:
         alpha = shallow_channel_friction(MU_WATER, c.water_depth) if c.shallow_channel else 0.0
-        fluid = FluidModel(rho=RHO_WATER, nu=MU_WATER / RHO_WATER, friction=alpha)
+        fluid = FluidModel(rho=RHO_WATER, nu=MU_WATER / RHO_WATER, friction=alpha,
+                           smagorinsky=c.smagorinsky)
         profile = inflow_profile(c)
         bcs = BoundaryConditions(
             velocity_dirichlet="inlet|wall|clamp",

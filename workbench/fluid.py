@@ -53,6 +53,7 @@ class FluidModel:
     region: str = "fluid"
     body_force: object = None
     friction: float = 0.0
+    smagorinsky: float = 0.0
 
     @property
     def mu(self) -> float:
@@ -60,7 +61,23 @@ class FluidModel:
         return self.rho * self.nu
 
 
-def momentum(model: FluidModel, v, w, kin):
+def eddy_viscosity(model: FluidModel, v_star, kin_star):
+    """Smagorinsky eddy viscosity nu_t = (C_s h)^2 sqrt(2 S:S) (m^2/s) from known data.
+
+    ``S`` is the symmetric velocity gradient of the state extrapolated to the
+    new level (``v_star`` on the geometry ``kin_star``), ``h`` the cell size of
+    the reference mesh: explicit, so the momentum balance stays as nonlinear
+    as without it, and vanishing as h^2 under refinement.
+    """
+    from ngsolve import Grad, InnerProduct, specialcf, sqrt
+
+    g = Grad(v_star) * kin_star.Finv
+    S = 0.5 * (g + g.trans)
+    return (model.smagorinsky * specialcf.mesh_size) ** 2 * sqrt(2 * InnerProduct(S, S)
+                                                                 + 1e-30)
+
+
+def momentum(model: FluidModel, v, w, kin, nu_t=None):
     """Viscous, convective and friction part of the momentum residual (no pressure, no
     time derivative).
 
@@ -70,7 +87,8 @@ def momentum(model: FluidModel, v, w, kin):
     J, Finv = kin.J, kin.Finv
     gv = Grad(v) * Finv
     gw = Grad(w) * Finv
-    out = J * model.mu * InnerProduct(gv + gv.trans, gw)
+    mu = model.mu if nu_t is None else model.mu + model.rho * nu_t
+    out = J * mu * InnerProduct(gv + gv.trans, gw)
     if model.convection:
         out = out + model.rho * J * InnerProduct(gv * v, w)
     if model.friction:

@@ -210,6 +210,9 @@ class MonolithicProblem:
         self.gfu = GridFunction(self.X)
         self.gfu_old = GridFunction(self.X)
         self._extrapolated = self.gfu.vec.CreateVector()
+        # the state extrapolated to the new level, for the explicit eddy viscosity
+        self.gfu_star = (GridFunction(self.X) if fluid is not None and fluid.smagorinsky
+                         and not steady else None)
         self._have_previous = False
         self._extrapolating = False
         self._build_forms(get_extension(extension) if self.fsi else None)
@@ -275,7 +278,12 @@ class MonolithicProblem:
             if self.mesh_motion is not None:  # a known moving mesh: d is data, not unknown
                 d, d0 = self.d_mesh, self.d_mesh_old
             kin = MeshMap(d, self.dim)
-            mom = fl.momentum(m, v, w, kin) + fl.pressure_term(p, w, kin.J * kin.Finv)
+            nu_t = None
+            if self.gfu_star is not None:
+                star = self._split(self.gfu_star.components)
+                kin_star = MeshMap(star["d"], self.dim) if self.has_d else kin
+                nu_t = fl.eddy_viscosity(m, star["v"], kin_star)
+            mom = fl.momentum(m, v, w, kin, nu_t) + fl.pressure_term(p, w, kin.J * kin.Finv)
             a.add(rf, fl.continuity(v, q, kin))
             if self.steady:
                 a.add(rf, mom)
@@ -292,8 +300,8 @@ class MonolithicProblem:
                     mesh_now = None
                 a.add(rf, fl.time_derivative(m, v, v0, w, dt, J_mass,
                                              (d, d0, kin, kin0, th) if moving else None)
-                      + th * fl.momentum(m, v, w, kin) + fl.pressure_term(p, w, JFinv))
-                b.add(rf, (1 - th) * fl.momentum(m, v0, w, kin0))
+                      + th * fl.momentum(m, v, w, kin, nu_t) + fl.pressure_term(p, w, JFinv))
+                b.add(rf, (1 - th) * fl.momentum(m, v0, w, kin0, nu_t))
                 af.add(rf, fl.time_derivative(m, v, v0, w, dt, kin.J, mesh_now) + mom)
             for regex, pressure in (self.bcs.pressure or {}).items():
                 P = pressure(self.time)
@@ -536,13 +544,20 @@ class MonolithicProblem:
         ``2 x_n - x_{n-1}`` of the last two levels (after the first step with
         an unchanged time step), which saves Newton iterations.
         """
-        same_dt = dt == self.dt.Get() and theta == self.theta.Get()
+        dt_previous = self.dt.Get()
+        same_dt = dt == dt_previous and theta == self.theta.Get()
         if not same_dt:
             self.newton.invalidate()
         self.time_old.Set(self.time.Get())
         self.time.Set(t_new)
         self.dt.Set(dt)
         self.theta.Set(theta)
+        if self.gfu_star is not None:  # the new level from the last two
+            if self._have_previous:
+                r = dt / dt_previous
+                self.gfu_star.vec.data = (1.0 + r) * self.gfu.vec - r * self.gfu_old.vec
+            else:
+                self.gfu_star.vec.data = self.gfu.vec
         self._extrapolating = extrapolate and same_dt and self._have_previous
         if self._extrapolating:
             self._extrapolated.data = 2.0 * self.gfu.vec - self.gfu_old.vec
