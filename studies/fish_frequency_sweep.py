@@ -124,7 +124,8 @@ def plot(rows: list[dict], out: Path, resonances: list[float], vacuum: list[dict
         if vacuum and key == "tail_amplitude":
             fv, vv = series(vacuum, key)
             ax.plot(fv, [x * scale for x in vv], "s--", label="in vacuum")
-        for i, fr in enumerate(resonances):
+        shown = [fr for fr in resonances if f and fr <= 1.2 * max(f)]  # the swept range
+        for i, fr in enumerate(shown):
             ax.axvline(fr, color="grey", ls=":", label="vacuum modes" if i == 0 else None)
         ax.set_xlabel("drive frequency (Hz)")
         ax.set_ylabel(label)
