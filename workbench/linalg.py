@@ -5,7 +5,7 @@ from __future__ import annotations
 import functools
 import os
 
-#: Solvers in order of preference.  UMFPACK (always built into NGSolve) first.
+#: Solver used when none is asked for: UMFPACK (always built into NGSolve).
 #: MKL PARDISO (the ``mkl`` extra, ``FSI_WORKBENCH_SOLVER=pardiso``) refactorises
 #: the FSI3 Jacobian (k = 3, 54k unknowns) numerically in 0.2 s against UMFPACK's
 #: 1.0-1.5 s, but its static pivoting perturbs the tiny pivots of the mesh
@@ -13,7 +13,7 @@ import os
 #: FSI2 a refreshed Jacobian then gave a Newton correction 500 times too large
 #: (|du| 117 against 0.22) although the linear residual was 1e-12, and the run
 #: stopped at t = 1.8 s, where UMFPACK's partial pivoting carries on.
-PREFERRED_SOLVERS = ("umfpack",)
+DEFAULT_SOLVER = "umfpack"
 
 
 @functools.cache
@@ -34,9 +34,7 @@ def solver_available(name: str) -> bool:
 
 
 def direct_solver() -> str:
-    """The solver to use: ``FSI_WORKBENCH_SOLVER`` if set and usable, else the first
-    usable one of :data:`PREFERRED_SOLVERS` (detected, not assumed)."""
-    asked = os.environ.get("FSI_WORKBENCH_SOLVER")
-    if asked and solver_available(asked):
-        return asked
-    return next((name for name in PREFERRED_SOLVERS if solver_available(name)), "umfpack")
+    """The solver to use: ``FSI_WORKBENCH_SOLVER`` if set and usable (detected, not
+    assumed), else the default."""
+    name = os.environ.get("FSI_WORKBENCH_SOLVER", DEFAULT_SOLVER)
+    return name if solver_available(name) else DEFAULT_SOLVER
