@@ -552,15 +552,16 @@ class MonolithicProblem:
         self.time.Set(t_new)
         self.dt.Set(dt)
         self.theta.Set(theta)
-        if self.gfu_star is not None:  # the new level from the last two
-            if self._have_previous:
-                r = dt / dt_previous
-                self.gfu_star.vec.data = (1.0 + r) * self.gfu.vec - r * self.gfu_old.vec
-            else:
-                self.gfu_star.vec.data = self.gfu.vec
+        # the new level extrapolated from the last two (dt ratio r; 2 x_n - x_{n-1} for
+        # an unchanged step): the Newton start, and the eddy viscosity's state
+        if self._have_previous:
+            r = dt / dt_previous
+            self._extrapolated.data = (1.0 + r) * self.gfu.vec - r * self.gfu_old.vec
+        else:
+            self._extrapolated.data = self.gfu.vec
+        if self.gfu_star is not None:
+            self.gfu_star.vec.data = self._extrapolated
         self._extrapolating = extrapolate and same_dt and self._have_previous
-        if self._extrapolating:
-            self._extrapolated.data = 2.0 * self.gfu.vec - self.gfu_old.vec
         self.gfu_old.vec.data = self.gfu.vec
         if self._extrapolating:
             self.gfu.vec.data = self._extrapolated
