@@ -69,7 +69,8 @@ def test_a_refresh_refactorises_the_kept_pattern_exactly(solver):
     assert newton.inv is first  # refactorised in place
     newton.residual_norm()
     du = gf.vec.CreateVector()
-    du.data = newton.inv * newton._r
+    newton.apply_inverse(newton._r, du)
+    a.AssembleLinearization(gf.vec)  # the Jacobian itself (the factorised one is row-scaled)
     check = gf.vec.CreateVector()
     check.data = a.mat * du - newton._r
     rel = np.linalg.norm(check.FV().NumPy()[free]) / np.linalg.norm(newton._r.FV().NumPy()[free])

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from workbench.quantities import periodic_statistics, relative_error
+from workbench.quantities import crossing_frequency, periodic_statistics, relative_error
 
 
 def test_periodic_statistics_of_a_shifted_sine():
@@ -35,3 +35,18 @@ def test_secondary_maxima_are_not_taken_for_a_period():
     hi, lo = f[t > 3.0].max(), f[t > 3.0].min()
     assert abs(s["amplitude"] - 0.5 * (hi - lo)) < 1e-3
     assert abs(s["mean"] - 0.5 * (hi + lo)) < 1e-3
+
+
+def test_crossing_frequency_over_a_short_window():
+    # A cycle and a half at 5 Hz, sampled at 80 points per cycle, offset and phase-shifted.
+    t = np.arange(0, 0.3 + 1e-9, 1 / 400)
+    assert abs(crossing_frequency(t, 0.2 + np.sin(2 * np.pi * 5.0 * t + 0.7)) - 5.0) < 0.05
+    # the same with a decaying transient at the natural frequency on top
+    f = np.sin(2 * np.pi * 5.0 * t) + 0.3 * np.exp(-10 * t) * np.sin(2 * np.pi * 6.2 * t)
+    assert abs(crossing_frequency(t, f) - 5.0) < 0.25
+
+
+def test_crossing_frequency_without_oscillation_is_nan():
+    t = np.linspace(0, 1, 50)
+    assert np.isnan(crossing_frequency(t, 1 - np.exp(-t)))  # crosses its mean once
+    assert np.isnan(crossing_frequency(t[:2], t[:2]))

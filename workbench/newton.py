@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass, field
 from time import perf_counter
 
+import numpy as np
 from ngsolve import Norm, Projector
 
 from .errors import NewtonDivergence
@@ -87,6 +88,17 @@ class Newton:
         BitArray of the unknowns.
     solver:
         Sparse direct solver name for ``Inverse``.
+
+    The Jacobian is factorised row-equilibrated: each row divided by its
+    largest entry (``D J du = D R``, the same correction in exact arithmetic).
+    The monolithic rows span many orders of magnitude -- the mesh-extension
+    rows are weighted by 1e-12 so they cannot perturb the interface's
+    kinematics -- and without equilibration the direct solvers' pivoting mixes
+    them with the flow rows: on the fish's 1 mm mesh the extension rows of the
+    first correction were not solved at all (residual of the size of the rows
+    themselves, a 16 m correction of the mesh displacement, NaN in the next
+    residual); equilibrated they are solved to 1e-27 and the correction is
+    1.5e-8 m.  After :meth:`factorize`, ``a.mat`` holds ``D J``.
     """
 
     def __init__(self, a, rhs, x, freedofs, solver: str, settings: NewtonSettings | None = None):
@@ -104,6 +116,8 @@ class Newton:
         self._du_bar = vec.CreateVector()
         self._x0 = vec.CreateVector()
         self._tmp = vec.CreateVector()
+        self._scaled = vec.CreateVector()
+        self._row_scale = None  # D, one entry per row (1 for empty rows)
         self.total_factorizations = 0
         self.residual_scale = 0.0  # largest start residual so far (the round-off floor's scale)
         self.seconds_factorize: float | None = None  # running means, for the refresh rule
@@ -129,6 +143,7 @@ class Newton:
         t0 = perf_counter()
         self.a.AssembleLinearization(self.x.vec)
         mat = self.a.mat
+        self._equilibrate(mat)
         # the kept reference makes pybind11 hand back the same wrapper for the same matrix
         if (self._factorization is not None and mat is self._pattern[0]
                 and mat.nze == self._pattern[1]):
@@ -139,6 +154,27 @@ class Newton:
         self.inv = self._factorization
         self.total_factorizations += 1
         self.seconds_factorize = _mean(self.seconds_factorize, perf_counter() - t0)
+
+    def _equilibrate(self, mat) -> None:
+        """Divide each row of ``mat`` by its largest entry in place; keep the factors."""
+        values, _, rowptr = mat.CSR()
+        vals = np.asarray(values)
+        ptr = np.asarray(rowptr).astype(np.int64)
+        counts = np.diff(ptr)
+        rmax = np.zeros(len(counts))
+        full = counts > 0
+        starts = ptr[:-1][full]
+        rmax[full] = np.maximum.reduceat(np.abs(vals), starts) if len(starts) else 0.0
+        scale = np.ones(len(counts))
+        nonzero = rmax > 0
+        scale[nonzero] = 1.0 / rmax[nonzero]
+        vals *= np.repeat(scale, counts)
+        self._row_scale = scale
+
+    def apply_inverse(self, r, out) -> None:
+        """``out = J^-1 r`` with the current factorisation (of the equilibrated ``D J``)."""
+        self._scaled.FV().NumPy()[:] = self._row_scale * r.FV().NumPy()
+        out.data = self.inv * self._scaled
 
     def _should_refresh(self, contraction: float, res: float, target: float,
                         iterations_left: int) -> bool:
@@ -171,7 +207,7 @@ class Newton:
         for _ in range(repeats):
             t0 = perf_counter()
             self.residual_norm()
-            self._du.data = self.inv * self._r
+            self.apply_inverse(self._r, self._du)
             best = min(best, perf_counter() - t0)
         return best
 
@@ -205,7 +241,7 @@ class Newton:
         if self.inv is None or not s.reuse:
             self._factor(stats)
             fresh = True
-        self._du.data = self.inv * self._r
+        self.apply_inverse(self._r, self._du)
         omega = 1.0
         while res > target:
             if stats.iterations >= s.max_iterations:
@@ -224,7 +260,7 @@ class Newton:
                     contraction = 0.0
                     break
                 if math.isfinite(new):
-                    self._du_bar.data = self.inv * self._r
+                    self.apply_inverse(self._r, self._du_bar)
                     self.seconds_iteration = _mean(self.seconds_iteration,
                                                    perf_counter() - t_it)
                     contraction = Norm(self._du_bar) / max(norm_du, 1e-300)
@@ -235,7 +271,7 @@ class Newton:
                     self.residual_norm()
                     self._factor(stats)
                     fresh = True
-                    self._du.data = self.inv * self._r
+                    self.apply_inverse(self._r, self._du)
                     norm_du = Norm(self._du)
                     continue
                 omega *= 0.5
@@ -254,7 +290,7 @@ class Newton:
                                     s.max_iterations - stats.iterations):
                 self._factor(stats)
                 fresh = True
-                self._du.data = self.inv * self._r
+                self.apply_inverse(self._r, self._du)
             else:
                 fresh = False
                 self._du.data = self._du_bar

@@ -120,6 +120,35 @@ def periodic_statistics(t, f, min_relative_amplitude: float = 1e-6) -> dict[str,
             "amplitude": float(0.5 * (tail.max() - tail.min())), "frequency": nan}
 
 
+def crossing_frequency(t, f) -> float:
+    """Frequency of ``f(t)`` from the crossings of its mean, for windows of a few periods.
+
+    The crossing times of ``f`` through its (trapezoidal) mean over the
+    samples are found by linear interpolation; the frequency is the number of
+    full periods between the first and last upward crossings over their time
+    span, or, with fewer than two upward crossings, half the number of
+    half-periods between the first and last crossing of either sense over
+    theirs.  Unlike :func:`periodic_statistics` it needs no repeating pattern
+    of several periods (its autocorrelation needs lags up to a period within
+    half the window), so it serves the one or two cycles after a ramp.  NaN
+    when ``f`` crosses its mean fewer than twice.
+    """
+    t = np.asarray(t, dtype=float)
+    f = np.asarray(f, dtype=float)
+    if len(t) < 3 or t[-1] <= t[0]:
+        return float("nan")
+    g = f - np.trapezoid(f, t) / (t[-1] - t[0])
+    s = np.signbit(g)
+    i = np.where(s[:-1] != s[1:])[0]
+    if len(i) < 2:
+        return float("nan")
+    tc = t[i] - g[i] * (t[i + 1] - t[i]) / (g[i + 1] - g[i])
+    up = tc[s[i]]  # from below the mean to above it
+    if len(up) >= 2:
+        return float((len(up) - 1) / (up[-1] - up[0]))
+    return float(0.5 * (len(tc) - 1) / (tc[-1] - tc[0]))
+
+
 def _last_period(tmax, vmax, t_end: float, period: float | None):
     """The last two principal maxima ``((t0, v0), (t1, v1))``, or None.
 
