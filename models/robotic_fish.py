@@ -33,14 +33,15 @@ whole voltage ramped in smoothly over ``ramp_cycles`` cycles.
 
 Thin layers (0.2 and 0.3 mm over 167 mm): one element layer per material
 through the thickness, stretched along the body (aspect ratio about 10 at
-level 0), with polynomial order ``order`` (default 3) resolving the bending.
+level 0), with polynomial order ``order`` (default 2) resolving the bending.
 See ``docs/robotic_fish.md`` for the measurements behind this choice.
 
 Quantities: ``thrust_mean`` (N, positive forward = tail to head = -x; mean
 over the last ``average_cycles`` full drive cycles), ``tail_amplitude`` (m,
 half the peak-to-peak lateral tail-tip displacement over those cycles),
-``tail_mean``, ``tail_frequency`` (Hz, from the last full period of the tail
-motion), ``thrust_amplitude``, ``lateral_force_mean``; in 2D also
+``tail_mean``, ``tail_frequency`` (Hz, from the mean crossings of the tail
+motion after the ramp, :func:`workbench.quantities.crossing_frequency`),
+``thrust_amplitude``, ``lateral_force_mean``; in 2D also
 ``thrust_mean_per_depth`` (N/m).  Series: ``time``, ``voltage_a``,
 ``voltage_b``, ``tail_z``, ``tail_x``, ``thrust``, ``force_lateral``.
 """
@@ -489,14 +490,16 @@ def headline(config: Config) -> tuple[str, ...]:
 
 
 def cycle_statistics(config: Config, series: dict) -> dict[str, float]:
-    """Means and amplitudes over the last ``average_cycles`` full drive cycles."""
-    from workbench.quantities import periodic_statistics
+    """Means and amplitudes over the last ``average_cycles`` full drive cycles; the tail's
+    frequency from its mean crossings after the ramp."""
+    from workbench.quantities import crossing_frequency
 
     t = series["time"]
     T = 1.0 / config.frequency
     t1 = t[-1]
     t0 = t1 - config.average_cycles * T
     win = t >= t0 - 1e-9 * T
+    after = t >= config.ramp_cycles * T - 1e-9 * T
 
     def mean(q):
         return float(np.trapezoid(series[q][win], t[win]) / (t[win][-1] - t[win][0]))
@@ -504,7 +507,7 @@ def cycle_statistics(config: Config, series: dict) -> dict[str, float]:
     z = series["tail_z"][win]
     out = {"tail_amplitude": float(0.5 * (z.max() - z.min())),
            "tail_mean": float(0.5 * (z.max() + z.min())),
-           "tail_frequency": periodic_statistics(t, series["tail_z"])["frequency"]}
+           "tail_frequency": crossing_frequency(t[after], series["tail_z"][after])}
     if "thrust" in series:
         th = series["thrust"][win]
         out.update(thrust_mean=mean("thrust"),

@@ -21,9 +21,6 @@ def coarse_fsi():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason="the coupled run finishes, but over its two cycles the tail-frequency "
-                   "estimate still holds the ramp's transient (6.19 Hz at the 5 Hz drive)",
-                   strict=False)
 def test_tail_beats_at_the_drive_frequency_and_thrust_points_forward(coarse_fsi):
     config, res = coarse_fsi
     q = res.quantities
