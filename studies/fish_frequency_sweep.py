@@ -1,5 +1,6 @@
 """Frequency sweep of the robotic fish: thrust and tail amplitude against drive frequency.
 
+    python -m studies.fish_frequency_sweep --coarse               # a quick look: 4 frequencies
     python -m studies.fish_frequency_sweep                        # 2D, 1..25 Hz, service queue
     python -m studies.fish_frequency_sweep --direct               # in this process
     python -m studies.fish_frequency_sweep --frequencies 2,5,10,20 --workers 2
@@ -26,6 +27,11 @@ from pathlib import Path
 from studies.sweep_io import run_through_service, write_table
 
 SCENE = "robotic_fish"
+
+#: ``--coarse``: a handful of frequencies on the coarse mesh, one cycle ramped in and one
+#: averaged -- the shape of the curve in minutes, not converged values
+COARSE_FREQUENCIES = "3,5,10,25"
+COARSE_PARAMS = {"body_h": "0.004", "far_h": "0.08", "cycles": "2"}
 
 
 def frequencies_from(text: str | None, start: float = 1.0, stop: float = 25.0,
@@ -152,6 +158,9 @@ def main(argv=None) -> int:
                                 description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--dim", type=int, default=2, choices=(2, 3))
+    p.add_argument("--coarse", action="store_true",
+                   help=f"a quick look: {COARSE_FREQUENCIES} Hz on the coarse mesh (body_h 4 mm, "
+                   "far_h 80 mm), two cycles; --frequencies and --set override it")
     p.add_argument("--frequencies", help="comma-separated list (default 1..25 Hz)")
     p.add_argument("--step", type=float, default=1.0, help="frequency step (Hz)")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
@@ -165,8 +174,10 @@ def main(argv=None) -> int:
 
     from workbench.errors import InputError
 
-    base = {"dim": args.dim, **dict(s.partition("=")[::2] for s in args.set)}
-    freqs = frequencies_from(args.frequencies, step=args.step)
+    preset = COARSE_PARAMS if args.coarse else {}
+    base = {"dim": args.dim, **preset, **dict(s.partition("=")[::2] for s in args.set)}
+    freqs = frequencies_from(args.frequencies or (COARSE_FREQUENCIES if args.coarse else None),
+                             step=args.step)
     out = Path(args.out)
     (out / "runs").mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()

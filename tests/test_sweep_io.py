@@ -22,3 +22,13 @@ def test_sweep_through_the_embedded_service_downloads_results_and_writes_the_tab
     assert json.loads((tmp_path / "table.json").read_text())[0].keys() == rows[0].keys()
     header = (tmp_path / "table.csv").read_text().splitlines()[0].split(",")
     assert "nu_s" in header and "status" in header
+
+
+def test_the_coarse_fish_sweep_rejects_bad_input_before_any_run(tmp_path, capsys):
+    from studies import fish_frequency_sweep as sweep
+
+    code = sweep.main(["--coarse", "--set", "cycles=0.5", "--out", str(tmp_path)])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "cycles" in err and "0.5" in err
+    assert not (tmp_path / "table.csv").exists()
