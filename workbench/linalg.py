@@ -5,15 +5,16 @@ from __future__ import annotations
 import functools
 import os
 
-#: Solver used when none is asked for: UMFPACK (always built into NGSolve).
-#: MKL PARDISO (the ``mkl`` extra, ``FSI_WORKBENCH_SOLVER=pardiso``) refactorises
-#: the FSI3 Jacobian (k = 3, 54k unknowns) numerically in 0.2 s against UMFPACK's
-#: 1.0-1.5 s, but its static pivoting perturbs the tiny pivots of the mesh
-#: extension's rows (weighted by 1e-12, :data:`workbench.extension.SCALE`): on
-#: FSI2 a refreshed Jacobian then gave a Newton correction 500 times too large
-#: (|du| 117 against 0.22) although the linear residual was 1e-12, and the run
-#: stopped at t = 1.8 s, where UMFPACK's partial pivoting carries on.
-DEFAULT_SOLVER = "umfpack"
+#: Solvers in order of preference; the first that works here is the default.  MKL
+#: PARDISO (the ``mkl`` package) refactorises numerically, reusing its analysis:
+#: on the fish's Jacobian (2D, 20 894 unknowns) 0.87 s new and 0.2 s refactorised
+#: against UMFPACK's 7.3 s either way, on the Turek-Hron FSI3 one (k = 3, 54k
+#: unknowns) 0.2 s against 1.0-1.5 s.  Its static pivoting needs the
+#: row-equilibrated Jacobian (:class:`workbench.newton.Newton`): on the raw one,
+#: with the mesh extension's rows weighted by 1e-12, an FSI2 Newton correction
+#: came out 500 times too large at t = 1.8 s.  UMFPACK is always built into NGSolve.
+PREFERENCE = ("pardiso", "umfpack")
+FALLBACK = "umfpack"
 
 
 @functools.cache
@@ -33,8 +34,12 @@ def solver_available(name: str) -> bool:
         return False
 
 
+def default_solver() -> str:
+    """The first solver of :data:`PREFERENCE` that works here (detected, not assumed)."""
+    return next((n for n in PREFERENCE if solver_available(n)), FALLBACK)
+
+
 def direct_solver() -> str:
-    """The solver to use: ``FSI_WORKBENCH_SOLVER`` if set and usable (detected, not
-    assumed), else the default."""
-    name = os.environ.get("FSI_WORKBENCH_SOLVER", DEFAULT_SOLVER)
-    return name if solver_available(name) else DEFAULT_SOLVER
+    """The solver to use: ``FSI_WORKBENCH_SOLVER`` if set and usable, else the default."""
+    name = os.environ.get("FSI_WORKBENCH_SOLVER")
+    return name if name and solver_available(name) else default_solver()
