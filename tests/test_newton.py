@@ -80,3 +80,34 @@ def test_a_refresh_refactorises_the_kept_pattern_exactly(solver):
     assert newton.inv is not first
     stats = newton.solve()
     assert stats.residuals[-1] <= 1e-8 * stats.residuals[0]
+
+
+@pytest.mark.parametrize("solver", ["umfpack", "pardiso"])
+def test_the_mesh_extension_part_of_a_coupled_correction_is_solved(monkeypatch, solver):
+    """The fish's first Newton correction, coupled, coarse mesh: the extension rows
+    (weighted by 1e-12) must be solved too. Unequilibrated, UMFPACK's pivoting left
+    them unsolved: the mesh in the tank moved by 0.14 m where the answer is 1.4e-8 m."""
+    from models import robotic_fish as rf
+    from workbench.linalg import solver_available
+    from workbench.params import make_config
+    from workbench.timestepping import theta_for
+
+    if not solver_available(solver):
+        pytest.skip(f"{solver} is not available here")
+    monkeypatch.setenv("FSI_WORKBENCH_SOLVER", solver)
+    monkeypatch.setenv("FSI_WORKBENCH_COMPILE", "off")  # one correction: not worth compiling
+    cfg = make_config(rf.Config, {"dim": 2, "frequency": 3.0, "cycles": 2.0,
+                                  "body_h": 0.004, "far_h": 0.08})
+    _, problem = rf.build(cfg)
+    dt = cfg.time_step
+    problem.begin_step(dt, dt, theta_for(cfg.time_scheme, dt, cfg.theta_shift))
+    newton = problem.newton
+    assert newton.solver == solver
+    newton.residual_norm()
+    newton.factorize()
+    du = problem.gfu.vec.CreateVector()
+    newton.apply_inverse(newton._r, du)
+    sizes = [c.ndof for c in problem.gfu.space.components]
+    d_part = du.FV().NumPy()[sum(sizes[:-1]):]  # the displacement / mesh extension field
+    assert problem.fields[-1] == "d"
+    assert 0.0 < np.abs(d_part).max() < 1e-6
