@@ -14,7 +14,6 @@ import os
 #: with the mesh extension's rows weighted by 1e-12, an FSI2 Newton correction
 #: came out 500 times too large at t = 1.8 s.  UMFPACK is always built into NGSolve.
 PREFERENCE = ("pardiso", "umfpack")
-FALLBACK = "umfpack"
 
 
 @functools.cache
@@ -36,7 +35,7 @@ def solver_available(name: str) -> bool:
 
 def default_solver() -> str:
     """The first solver of :data:`PREFERENCE` that works here (detected, not assumed)."""
-    return next((n for n in PREFERENCE if solver_available(n)), FALLBACK)
+    return next((n for n in PREFERENCE if solver_available(n)), PREFERENCE[-1])
 
 
 def direct_solver() -> str:
