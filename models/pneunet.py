@@ -653,11 +653,16 @@ def build_problem(config: Config, mesh, steady: bool = False, air_as_solid: bool
     step of an FSI run is the silicone's static problem, with the air region
     as a solid :data:`ERSATZ_AIR` times softer than the silicone that moves
     the air mesh along; the first time step then relaxes it to the harmonic
-    extension.  (The coupled steady problem converges far worse under the
+    extension.  The ersatz solid is neo-Hookean: its ln J term keeps the air
+    cells from folding where the sagging chambers squeeze them; a St.
+    Venant-Kirchhoff one, whose energy softens under compression, stalled the
+    eleven-chamber section's gravity step at a fifth of its weight (residual
+    floor 3.5e-5 at every load increment down to 1/1024), where the silicone
+    alone (the FEM baseline) goes on.  (The coupled steady problem converges far worse under the
     large sag of the free actuator.)
     """
     from workbench.fluid import FluidModel
-    from workbench.materials import StVenantKirchhoff
+    from workbench.materials import NeoHooke
     from workbench.newton import NewtonSettings
     from workbench.problem import BoundaryConditions, MonolithicProblem
     from workbench.solid import PenaltyContact, SolidModel, Tie
@@ -679,7 +684,7 @@ def build_problem(config: Config, mesh, steady: bool = False, air_as_solid: bool
                     search_distance=1.5 * CHANNEL),)
     materials = {"silicone": silicone(config)}
     if air_as_solid:
-        materials["air"] = StVenantKirchhoff.from_young(ERSATZ_AIR * 6 * C1, 0.3)
+        materials["air"] = NeoHooke.from_young(ERSATZ_AIR * 6 * C1, 0.3)
     solid = SolidModel(materials, body_force=body, pressure=pressure,
                        membranes={"paper": paper()}, contact=contact, ties=ties)
     fluid = None
