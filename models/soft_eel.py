@@ -422,7 +422,7 @@ def _calibrate(key) -> float:
 
     from ngsolve import BilinearForm, GridFunction, LinearForm, Parameter, VectorH1, dx
 
-    from workbench.linalg import direct_solver
+    from workbench.linalg import direct_solver, factorize
     from workbench.solid import PairForceLoads, stress_power
 
     c = dataclasses.replace(Config(), **dict(zip(_GEOMETRY, key, strict=True)), fluid=False)
@@ -442,7 +442,7 @@ def _calibrate(key) -> float:
     for region, term in loads.loads(t, w).items():
         f += term * dx(definedon=mesh.Materials(region))
     f.Assemble()
-    gf.vec.data = k.mat.Inverse(V.FreeDofs(), inverse=direct_solver()) * f.vec
+    gf.vec.data = factorize(k.mat, V.FreeDofs(), direct_solver()) * f.vec
     c0 = loads.centroids(None)
     c1 = loads.centroids(gf)
     idx = {n: i for i, n in enumerate(mesh.GetMaterials())}

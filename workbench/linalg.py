@@ -15,6 +15,13 @@ import os
 #: came out 500 times too large at t = 1.8 s.  UMFPACK is always built into NGSolve.
 PREFERENCE = ("pardiso", "umfpack")
 
+#: Options handed to a solver with each factorisation.  PARDISO: no iterative
+#: refinement of the solves (NGSolve asks for up to 16 steps).  On the
+#: row-equilibrated FSI3 Jacobian (k = 3, 54k unknowns, no perturbed pivots) one solve
+#: takes 0.022 s without refinement against 0.123 s with it, with relative linear
+#: residuals of 7e-11 and 1e-11 -- far below what a Newton correction needs.
+SOLVER_FLAGS = {"pardiso": {"refinement": 0}}
+
 
 @functools.cache
 def solver_available(name: str) -> bool:
@@ -31,6 +38,17 @@ def solver_available(name: str) -> bool:
         return True
     except Exception:  # noqa: BLE001 - any failure means the solver is not usable here
         return False
+
+
+def factorize(mat, freedofs, name: str):
+    """The factorisation of ``mat`` on ``freedofs`` by solver ``name``, with its
+    :data:`SOLVER_FLAGS`."""
+    flags = SOLVER_FLAGS.get(name)
+    if flags:
+        from pyngcore import Flags
+
+        mat.inverse_flags = Flags(flags)
+    return mat.Inverse(freedofs, inverse=name)
 
 
 def default_solver() -> str:

@@ -10,6 +10,7 @@ import numpy as np
 from ngsolve import Norm, Projector
 
 from .errors import NewtonDivergence
+from .linalg import factorize
 
 
 @dataclass
@@ -149,7 +150,7 @@ class Newton:
                 and mat.nze == self._pattern[1]):
             self._factorization.Update()
         else:
-            self._factorization = mat.Inverse(self.freedofs, inverse=self.solver)
+            self._factorization = factorize(mat, self.freedofs, self.solver)
             self._pattern = (mat, mat.nze)
         self.inv = self._factorization
         self.total_factorizations += 1
