@@ -652,14 +652,17 @@ def build_problem(config: Config, mesh, steady: bool = False, air_as_solid: bool
     air's own weight, 1e-3 of the silicone's, is left out), so the gravity
     step of an FSI run is the silicone's static problem, with the air region
     as a solid :data:`ERSATZ_AIR` times softer than the silicone that moves
-    the air mesh along; the first time step then relaxes it to the harmonic
-    extension.  The ersatz solid is neo-Hookean: its ln J term keeps the air
-    cells from folding where the sagging chambers squeeze them; a St.
-    Venant-Kirchhoff one, whose energy softens under compression, stalled the
-    eleven-chamber section's gravity step at a fifth of its weight (residual
-    floor 3.5e-5 at every load increment down to 1/1024), where the silicone
-    alone (the FEM baseline) goes on.  (The coupled steady problem converges far worse under the
-    large sag of the free actuator.)
+    the air mesh along (the coupled steady problem converges far worse under
+    the large sag of the free actuator).  The ersatz solid is neo-Hookean: its
+    ln J term keeps the air cells from folding where the sagging chambers
+    squeeze them; a St. Venant-Kirchhoff one, whose energy softens under
+    compression, stalled the eleven-chamber section's gravity step at a fifth
+    of its weight (residual floor 3.5e-5 at every load increment down to
+    1/1024), where the silicone alone (the FEM baseline) goes on.
+    :meth:`~workbench.problem.MonolithicProblem.relax_extension` then replaces
+    its air mesh by the run's own mesh extension; left to the first time step,
+    that change moved the eleven-chamber section's air mesh by 6 mm in one
+    step, a mesh velocity of 19 m/s at a sixteenth of the step.
     """
     from workbench.fluid import FluidModel
     from workbench.materials import NeoHooke
@@ -795,6 +798,7 @@ def run(config: Config, progress=None, out_dir=None):
         static = build_problem(config, mesh, steady=True, air_as_solid=True)
         solve_steady(static, log, max_splits=GRAVITY_SPLITS, grow=True)
         _copy_state(static, problem)
+        problem.relax_extension()
         gravity_tip["dy"] = float(tip(problem.component("d"))[1])
 
     def record(step: int, t: float) -> None:

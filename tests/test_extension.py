@@ -71,3 +71,25 @@ def test_pseudo_solid_turns_a_rotated_edge_into_a_rigid_rotation():
             assert np.max(np.abs(exact.vec.FV().NumPy())) < 1e-6
     assert dets["harmonic_meshdep"] < 0.0
     assert abs(dets["pseudo_solid"] - 1.0) < 1e-6
+
+
+def test_relaxing_the_extension_moves_only_the_fluid_mesh_and_carries_a_translation():
+    """A state computed elsewhere (the pneunet gravity step's ersatz air) gets the run's own
+    mesh extension: the solid's displacement is kept, the fluid's interior follows it -- a
+    translation of the whole solid exactly, as every extension reproduces constants."""
+    import models.pneunet as pn
+    from workbench.params import make_config
+
+    _, problem = pn.build(make_config(pn.Config, {"variant": "chamber2d"}))
+    d = problem.component("d")
+    shift = (1e-3, -2e-3)
+    d.Set(CoefficientFunction(shift), definedon=problem.mesh.Materials("silicone"))
+    before = np.array(d.vec.FV().NumPy())
+    assert problem.relax_extension() >= 1
+    after = np.array(d.vec.FV().NumPy())
+    solid = np.array(d.space.GetDofs(problem.mesh.Materials("silicone")), dtype=bool)
+    assert np.array_equal(after[solid], before[solid])
+    air = problem.mesh.Materials("air")
+    pts = problem.mesh.MapToAllElements({ET.TRIG: IntegrationRule(ET.TRIG, 4)}, air)
+    values = np.asarray(d(pts)).reshape(-1, 2)
+    assert np.allclose(values, shift, rtol=0, atol=1e-10)

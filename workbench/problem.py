@@ -30,6 +30,7 @@ from ngsolve import (
     H1,
     VOL,
     BilinearForm,
+    BitArray,
     CoefficientFunction,
     Compress,
     FESpace,
@@ -494,6 +495,32 @@ class MonolithicProblem:
         vals = np.asarray(self._J_cf(self._jac_points)).ravel()[self._mask]
         i = int(np.argmin(vals))
         return float(vals[i]), tuple(float(c) for c in self._coords[i])
+
+    def relax_extension(self) -> int:
+        """Solve the mesh extension in the fluid for the current solid displacement.
+
+        For a state that was computed elsewhere (a static step with the fluid
+        region as an ersatz solid): its fluid mesh is another extension of the
+        same interface motion, and taking it as the first step's old level
+        makes that step jump the mesh to this problem's extension, a mesh
+        velocity of (difference) / dt.  Only the displacement dofs inside the
+        fluid move; the extension rows depend on nothing else.  Returns the
+        Newton iterations.
+        """
+        if not self.fsi:
+            return 0
+        i = self.fields.index("d")
+        D = self.X.components[i]
+        inside = (D.GetDofs(self.mesh.Materials(self.fluid.region))
+                  & ~D.GetDofs(~self.mesh.Materials(self.fluid.region)))
+        mask = np.zeros(self.X.ndof, dtype=bool)
+        offset = sum(self.X.components[j].ndof for j in range(i))
+        mask[offset:offset + D.ndof] = np.array(inside, dtype=bool)
+        free = BitArray(mask & np.array(self.X.FreeDofs(), dtype=bool))
+        # the extension rows take no right-hand side (no loads, no old level); they are
+        # weighted by extension.SCALE, so no absolute tolerance
+        newton = Newton(self.a, None, self.gfu, free, self.solver, NewtonSettings(atol=0.0))
+        return newton.solve().iterations
 
     def check_mesh(self, time: float, step: int) -> float:
         """Raise :class:`DegenerateMesh` if the mesh map is (nearly) folded.
