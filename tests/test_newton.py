@@ -111,3 +111,46 @@ def test_the_mesh_extension_part_of_a_coupled_correction_is_solved(monkeypatch, 
     d_part = du.FV().NumPy()[sum(sizes[:-1]):]  # the displacement / mesh extension field
     assert problem.fields[-1] == "d"
     assert 0.0 < np.abs(d_part).max() < 1e-6
+
+
+def test_an_inaccurate_first_solve_switches_on_iterative_refinement():
+    """The factorisation of a nearby matrix (the equilibrated Jacobian changed by 0.2 % after it
+    was factorised) solves the first system to about 1e-3 only; that solve is refined to
+    LINEAR_RTOL, and so is every later one with the same factorisation.  An exact
+    factorisation is not refined at all."""
+    from workbench.newton import LINEAR_RTOL
+
+    mesh = Mesh(unit_square.GenerateMesh(maxh=0.1))
+    V = H1(mesh, order=2, dirichlet=".*")
+    u, v = V.TnT()
+    a = BilinearForm(V)
+    a += (grad(u) * grad(v) + 5 * grad(u)[0] * u * v) * dx
+    gf = GridFunction(V)
+    gf.Set(0.1)
+    newton = Newton(a, None, gf, V.FreeDofs(), "umfpack")
+    free = np.array(list(V.FreeDofs()), dtype=bool)
+    rng = np.random.default_rng(3)
+
+    def relative_residual(r, du):
+        b = r.CreateVector()
+        b.FV().NumPy()[:] = newton._row_scale * r.FV().NumPy()
+        res = r.CreateVector()
+        res.data = newton.a.mat * du - b
+        return (np.linalg.norm(res.FV().NumPy()[free])
+                / np.linalg.norm(b.FV().NumPy()[free]))
+
+    r, du = gf.vec.CreateVector(), gf.vec.CreateVector()
+    newton.factorize()
+    r.FV().NumPy()[:] = rng.standard_normal(V.ndof) * free
+    newton.apply_inverse(r, du)
+    assert newton.refinement_steps == 0 and relative_residual(r, du) < LINEAR_RTOL
+
+    newton.factorize()
+    values = np.asarray(newton.a.mat.CSR()[0])
+    values *= 1 + 0.002 * rng.standard_normal(len(values))  # the matrix moves on
+    for _ in range(2):
+        r.FV().NumPy()[:] = rng.standard_normal(V.ndof) * free
+        steps = newton.refinement_steps
+        newton.apply_inverse(r, du)
+        assert newton.refinement_steps > steps
+        assert relative_residual(r, du) < LINEAR_RTOL

@@ -19,7 +19,9 @@ PREFERENCE = ("pardiso", "umfpack")
 #: refinement of the solves (NGSolve asks for up to 16 steps).  On the
 #: row-equilibrated FSI3 Jacobian (k = 3, 54k unknowns, no perturbed pivots) one solve
 #: takes 0.022 s without refinement against 0.123 s with it, with relative linear
-#: residuals of 7e-11 and 1e-11 -- far below what a Newton correction needs.
+#: residuals of 7e-11 and 1e-11 -- far below what a Newton correction needs.  Where a
+#: Jacobian needs refinement (the fish's at some states), Newton refines its solves
+#: itself, and only there (:meth:`workbench.newton.Newton.apply_inverse`).
 SOLVER_FLAGS = {"pardiso": {"refinement": 0}}
 
 

@@ -73,6 +73,12 @@ class NewtonSettings:
     floor_rtol: float = 1e-10
 
 
+#: Relative linear residual a solve must reach (iterative refinement, see
+#: :meth:`Newton.apply_inverse`) and the most refinement steps per solve.
+LINEAR_RTOL = 1e-9
+MAX_REFINEMENT = 5
+
+
 class Newton:
     """Damped (quasi-)Newton solver for ``R(x) = a.Apply(x) + rhs = 0`` on the free dofs.
 
@@ -119,6 +125,9 @@ class Newton:
         self._tmp = vec.CreateVector()
         self._scaled = vec.CreateVector()
         self._row_scale = None  # D, one entry per row (1 for empty rows)
+        self._lin_res = vec.CreateVector()
+        self._refine: bool | None = None  # None: measure on the next solve
+        self.refinement_steps = 0  # iterative-refinement steps taken, all solves
         self.total_factorizations = 0
         self.residual_scale = 0.0  # largest start residual so far (the round-off floor's scale)
         self.seconds_factorize: float | None = None  # running means, for the refresh rule
@@ -153,6 +162,7 @@ class Newton:
             self._factorization = factorize(mat, self.freedofs, self.solver)
             self._pattern = (mat, mat.nze)
         self.inv = self._factorization
+        self._refine = None
         self.total_factorizations += 1
         self.seconds_factorize = _mean(self.seconds_factorize, perf_counter() - t0)
 
@@ -173,9 +183,38 @@ class Newton:
         self._row_scale = scale
 
     def apply_inverse(self, r, out) -> None:
-        """``out = J^-1 r`` with the current factorisation (of the equilibrated ``D J``)."""
-        self._scaled.FV().NumPy()[:] = self._row_scale * r.FV().NumPy()
-        out.data = self.inv * self._scaled
+        """``out = J^-1 r`` with the current factorisation (of the equilibrated ``D J``).
+
+        The first solve after a factorisation measures its linear residual;
+        where that is above :data:`LINEAR_RTOL` relative (an ill-conditioned
+        Jacobian, a solver without refinement of its own), this and every
+        later solve with the factorisation are refined iteratively,
+        ``out += (D J)^-1 (D r - D J out)``, up to :data:`MAX_REFINEMENT`
+        steps and while each halves the residual at least.  Where the first
+        solve is accurate (Turek-Hron FSI3: 7e-11) no further product with the
+        matrix is spent.
+        """
+        b = self._scaled
+        b.FV().NumPy()[:] = self._row_scale * r.FV().NumPy()
+        out.data = self.inv * b
+        if self._refine is False:
+            return
+        res = self._lin_res
+        res.data = self._proj * b
+        target = LINEAR_RTOL * Norm(res)
+        previous = math.inf
+        for _ in range(MAX_REFINEMENT):
+            res.data = b - self.a.mat * out
+            res.data = self._proj * res
+            size = Norm(res)
+            if size <= target or size > 0.5 * previous:  # accurate, or refinement stagnates
+                break
+            self._refine = True
+            out.data += self.inv * res
+            self.refinement_steps += 1
+            previous = size
+        if self._refine is None:
+            self._refine = False
 
     def _should_refresh(self, contraction: float, res: float, target: float,
                         iterations_left: int) -> bool:
