@@ -520,7 +520,9 @@ class MonolithicProblem:
         # the extension rows take no right-hand side (no loads, no old level); they are
         # weighted by extension.SCALE, so no absolute tolerance
         newton = Newton(self.a, None, self.gfu, free, self.solver, NewtonSettings(atol=0.0))
-        return newton.solve().iterations
+        iterations = newton.solve().iterations
+        self.newton.invalidate()  # the shared matrix now holds the extension's Jacobian
+        return iterations
 
     def check_mesh(self, time: float, step: int) -> float:
         """Raise :class:`DegenerateMesh` if the mesh map is (nearly) folded.
