@@ -156,3 +156,23 @@ def test_finish_run_initial_step_precedes_the_first_record():
     assert first < -1e-5  # the recorded initial state is the sagged one
     assert res.series["tip_y"][-1] == pytest.approx(first, rel=1e-2)  # and in equilibrium
     assert res.metadata["newton_iterations"] > 0
+
+
+def test_the_area_vector_of_a_boundary_turned_by_90_degrees_is_its_turned_normal():
+    """A rigid quarter turn makes the surface deformation gradient singular; the area
+    vector (Nanson, from the cofactor) is still the turned normal with unit length."""
+    import numpy as np
+    from netgen.geom2d import unit_square
+    from ngsolve import BND, CoefficientFunction, GridFunction, Mesh, VectorH1, specialcf, x, y
+
+    from workbench.kinematics import area_vector
+
+    mesh = Mesh(unit_square.GenerateMesh(maxh=0.25))
+    d = GridFunction(VectorH1(mesh, order=2))
+    d.Set(CoefficientFunction((-x - y, x - y)))  # x -> R x, R the quarter turn
+    N = specialcf.normal(2)
+    turned = CoefficientFunction((-N[1], N[0]))
+    from ngsolve import Integrate
+
+    err = Integrate((area_vector(d, 2) - turned) ** 2, mesh, BND)
+    assert np.isfinite(err) and err < 1e-20

@@ -66,8 +66,31 @@ def area_vector(d, dim: int, N=None):
         N = specialcf.normal(dim)
     if d is None:
         return N
-    Fs = surface_deformation_gradient(d)
-    return Det(Fs) * Inv(Fs).trans * N
+    return cofactor(surface_deformation_gradient(d), dim) * N
+
+
+def cofactor(F, dim: int):
+    """cof(F) = det(F) F^{-T}, from the entries of F (no inverse).
+
+    The surface deformation gradient of a boundary turned by 90 degrees is
+    singular (its tangent is mapped onto the reference normal); there
+    ``Det(F) * Inv(F).trans`` is 0 * inf, NaN, and near it large round-off,
+    while the cofactor, a polynomial in the entries, stays exact.
+    """
+    from ngsolve import CoefficientFunction
+
+    if dim == 2:
+        return CoefficientFunction((F[1, 1], -F[1, 0], -F[0, 1], F[0, 0]), dims=(2, 2))
+
+    def col(j):
+        return [F[i, j] for i in range(3)]
+
+    def cross(a, b):
+        return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+
+    cols = [cross(col(1), col(2)), cross(col(2), col(0)), cross(col(0), col(1))]
+    return CoefficientFunction(tuple(cols[j][i] for i in range(3) for j in range(3)),
+                               dims=(3, 3))
 
 
 def outward_normal(mesh, boundaries: str, materials: str):
