@@ -7,7 +7,7 @@ current configuration.
 
 from __future__ import annotations
 
-from ngsolve import Det, Grad, Id, Inv
+from ngsolve import CoefficientFunction, Det, Grad, Id, Inv
 
 
 def deformation_gradient(d):
@@ -77,8 +77,6 @@ def cofactor(F, dim: int):
     ``Det(F) * Inv(F).trans`` is 0 * inf, NaN, and near it large round-off,
     while the cofactor, a polynomial in the entries, stays exact.
     """
-    from ngsolve import CoefficientFunction
-
     if dim == 2:
         return CoefficientFunction((F[1, 1], -F[1, 0], -F[0, 1], F[0, 0]), dims=(2, 2))
 
