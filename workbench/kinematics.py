@@ -28,8 +28,6 @@ class MeshMap:
     """
 
     def __init__(self, d, dim: int):
-        from ngsolve import CoefficientFunction
-
         if d is None:
             self.F = Id(dim)
             self.J = CoefficientFunction(1.0)
