@@ -423,6 +423,7 @@ def _calibrate(key) -> float:
     from ngsolve import BilinearForm, GridFunction, LinearForm, Parameter, VectorH1, dx
 
     from workbench.linalg import direct_solver, factorize
+    from workbench.problem import integration_rules
     from workbench.solid import PairForceLoads, stress_power
 
     c = dataclasses.replace(Config(), **dict(zip(_GEOMETRY, key, strict=True)), fluid=False)
@@ -430,8 +431,9 @@ def _calibrate(key) -> float:
     V = VectorH1(mesh, order=c.order, dirichlet="clamp")
     u, w = V.TnT()
     k = BilinearForm(V)
+    rules = integration_rules(2, 2 * c.order)  # as the run integrates
     for region, mat in _materials(c, 1.0).items():
-        k += stress_power(mat, u, w) * dx(definedon=mesh.Materials(region))
+        k += stress_power(mat, u, w) * dx(definedon=mesh.Materials(region), intrules=rules)
     gf = GridFunction(V)
     k.AssembleLinearization(gf.vec)  # the tangent at d = 0: linear elasticity
     pair = muscles(dataclasses.replace(c, ramp_cycles=0.0),
@@ -440,7 +442,7 @@ def _calibrate(key) -> float:
     f = LinearForm(V)
     t = Parameter(0.25 / c.frequency)  # a quarter period: segment 1's left muscle is on
     for region, term in loads.loads(t, w).items():
-        f += term * dx(definedon=mesh.Materials(region))
+        f += term * dx(definedon=mesh.Materials(region), intrules=rules)
     f.Assemble()
     gf.vec.data = factorize(k.mat, V.FreeDofs(), direct_solver()) * f.vec
     c0 = loads.centroids(None)

@@ -51,6 +51,7 @@ def vacuum_resonances(base: dict, count: int = 4) -> list[float]:
 
     from models import robotic_fish as rf
     from workbench.params import make_config
+    from workbench.problem import integration_rules
     from workbench.solid import stress_power
 
     config = make_config(rf.Config, {**base, "fluid": False})
@@ -59,9 +60,11 @@ def vacuum_resonances(base: dict, count: int = 4) -> list[float]:
     u, w = V.TnT()
     k = BilinearForm(V)
     m = BilinearForm(V)
+    rules = integration_rules(mesh.dim, 2 * config.order)  # as the runs integrate
     for region, mat in rf.materials(config.dim).items():
-        k += stress_power(mat, u, w) * dx(definedon=mesh.Materials(region))
-        m += mat.rho * InnerProduct(u, w) * dx(definedon=mesh.Materials(region))
+        measure = dx(definedon=mesh.Materials(region), intrules=rules)
+        k += stress_power(mat, u, w) * measure
+        m += mat.rho * InnerProduct(u, w) * measure
     gf = GridFunction(V)
     k.AssembleLinearization(gf.vec)  # tangent stiffness at d = 0
     m.Assemble()

@@ -50,3 +50,33 @@ def test_a_diverging_step_is_retried_in_halves():
     uy, uy_fine = problem.component("d")(tip)[1], fine.component("d")(tip)[1]
     assert uy < -0.01
     assert uy == pytest.approx(uy_fine, rel=1e-6)
+
+
+def test_a_static_equilibrium_is_an_equilibrium_of_the_time_step():
+    # the static solve (stress and load only) and the time step (stress beside mass and
+    # kinematic terms) integrate the stress with one quadrature order, so a run that
+    # starts from its static state starts at rest
+    from ngsolve import CF
+
+    from workbench.timestepping import SolveLog, solve_steady
+
+    r = Rectangle(1.0, 0.1).Face()
+    r.edges.Min(X).name = "clamp"
+    mesh = Mesh(OCCGeometry(r, dim=2).GenerateMesh(maxh=0.05))
+    mesh.Curve(2)
+    solid = SolidModel({"default": NeoHooke.from_young(1e4, 0.3, rho=1.0)},
+                       body_force=lambda t: CF((0.0, -40.0)))
+    bcs = BoundaryConditions(displacement_dirichlet="clamp", velocity_dirichlet="clamp")
+    tight = NewtonSettings(rtol=1e-12, atol=0.0)
+    static = MonolithicProblem(mesh, order=2, solid=solid, bcs=bcs, steady=True,
+                               newton=tight)
+    solve_steady(static, SolveLog())
+    assert static.component("d")(mesh(1.0, 0.05))[1] < -0.05  # a large deflection
+
+    step = MonolithicProblem(mesh, order=2, solid=solid, bcs=bcs, newton=tight)
+    step.begin_step(1e-3, 1e-3, 1.0)
+    load = step.newton.residual_norm()  # at rest, undeformed: the weight alone
+    step.component("d").vec.data = static.component("d").vec
+    step.component("d", old=True).vec.data = static.component("d").vec
+    step.b.Assemble()
+    assert step.newton.residual_norm() < 1e-9 * load

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from ngsolve import (
     BND,
+    ET,
     H1,
     VOL,
     BilinearForm,
@@ -101,11 +102,33 @@ class BoundaryConditions:
     backflow: str = ""
 
 
+#: Element types of volume and boundary integrals, by the mesh dimension.
+_ELEMENT_TYPES = {
+    (2, False): (ET.TRIG, ET.QUAD),
+    (2, True): (ET.SEGM,),
+    (3, False): (ET.TET, ET.PRISM, ET.HEX, ET.PYRAMID),
+    (3, True): (ET.TRIG, ET.QUAD),
+}
+
+
+def integration_rules(dim: int, order: int, boundary: bool = False) -> dict:
+    """Quadrature rules of one order for every element type of a volume or boundary integral.
+
+    NGSolve otherwise picks the order per integrand, lowering it on simplices by
+    the derivative orders of the trial and test functions: the elastic stress
+    alone is integrated with order 2k - 2, the same stress beside a mass or
+    kinematic term with 2k.  A static equilibrium would then not be one of the
+    time step's operator.  The problem integrates every term with one order.
+    """
+    return {et: IntegrationRule(et, order) for et in _ELEMENT_TYPES[dim, boundary]}
+
+
 class _Terms:
     """Integrands gathered per region, added to a form as one compiled sum per region.
 
     Volume regions (materials) by default; ``boundary=True`` gathers boundary
-    integrands (regions are boundary names).
+    integrands (regions are boundary names).  Every sum is integrated with the
+    quadrature order ``intorder`` (:func:`integration_rules`).
     """
 
     def __init__(self, boundary: bool = False):
@@ -115,13 +138,14 @@ class _Terms:
     def add(self, region: str, expr) -> None:
         self.terms.setdefault(region, []).append(expr)
 
-    def into(self, form, mesh, real: bool = False, maxderiv: int = 2):
+    def into(self, form, mesh, intorder: int, real: bool = False, maxderiv: int = 2):
+        rules = integration_rules(mesh.dim, intorder, self.boundary)
         for region, exprs in self.terms.items():
             total = exprs[0]
             for e in exprs[1:]:
                 total = total + e
-            measure = (ds(definedon=mesh.Boundaries(region)) if self.boundary
-                       else dx(definedon=mesh.Materials(region)))
+            measure = (ds(definedon=mesh.Boundaries(region), intrules=rules) if self.boundary
+                       else dx(definedon=mesh.Materials(region), intrules=rules))
             form += compile_cf(total, real, maxderiv) * measure
         return form
 
@@ -180,6 +204,7 @@ class MonolithicProblem:
         if mesh_motion is not None and (solid is not None or steady):
             raise ValueError("a prescribed mesh motion is for unsteady fluid-only runs")
         self.mesh, self.order = mesh, order
+        self.intorder = 2 * order  # quadrature order of every integral (integration_rules)
         self.fluid, self.solid = fluid, solid
         self.bcs = bcs or BoundaryConditions()
         self.steady = steady
@@ -371,13 +396,11 @@ class MonolithicProblem:
                 for region, f in new.items():
                     b.add(region, -(th * f + (1 - th) * prev[region]))
 
-        real = self.realcompile
-        self.a = a_s.into(a.into(BilinearForm(self.X), self.mesh, real, maxderiv=1), self.mesh,
-                          real, maxderiv=1)
-        self.b = b_s.into(b.into(LinearForm(self.X), self.mesh, real, maxderiv=0), self.mesh,
-                          real, maxderiv=0)
-        self.force_form = (af_s.into(af.into(BilinearForm(self.X), self.mesh, real, maxderiv=0),
-                                     self.mesh, real, maxderiv=0) if af.terms else None)
+        real, mesh, q = self.realcompile, self.mesh, self.intorder
+        self.a = a_s.into(a.into(BilinearForm(self.X), mesh, q, real, 1), mesh, q, real, 1)
+        self.b = b_s.into(b.into(LinearForm(self.X), mesh, q, real, 0), mesh, q, real, 0)
+        self.force_form = (af_s.into(af.into(BilinearForm(self.X), mesh, q, real, 0),
+                                     mesh, q, real, 0) if af.terms else None)
         self.contact = None
         if self.solid is not None and (self.solid.contact or self.solid.ties):
             ws = w if self.has_v else zt
@@ -477,10 +500,8 @@ class MonolithicProblem:
         self._jac_points = None
         if not self.fsi:
             return
-        from ngsolve import ET
-
         et = ET.TRIG if self.dim == 2 else ET.TET
-        ir = IntegrationRule(et, 2 * self.order)
+        ir = IntegrationRule(et, self.intorder)
         self._jac_points = self.mesh.MapToAllElements({et: ir}, VOL)
         self._fluid_mask = self.mesh.MaterialCF({self.fluid.region: 1.0}, default=0.0)
         self._mask = np.asarray(self._fluid_mask(self._jac_points)).ravel() > 0.5
