@@ -132,6 +132,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from workbench.errors import InputError
+from workbench.extension import EXTENSIONS
 from workbench.params import as_dict, param
 from workbench.scene import Scene
 
@@ -213,6 +214,10 @@ class Config:
                            "two facing walls come closer than this; with penalty contact "
                            "the limit is minus a fifth of the element size (a penetration "
                            "the penalty should never allow)", min=-1e-3, max=1e-3)
+    extension: str = param("pseudo_solid", "", "mesh extension operator in the air (the "
+                           "free actuator's gravity sag turns its chambers by tens of "
+                           "degrees: a harmonic extension does not carry a rotation, the "
+                           "frame-indifferent pseudo-solid does)", choices=tuple(EXTENSIONS))
     time_scheme: str = param("implicit_euler", "", "time discretisation (the ramp is slow "
                              "against the air's and the silicone's dynamics: implicit Euler "
                              "damps what the steps cannot resolve)",
@@ -700,7 +705,7 @@ def build_problem(config: Config, mesh, steady: bool = False, air_as_solid: bool
     newton = NewtonSettings(rtol=config.newton_rtol, step_rtol=config.newton_step_rtol,
                             max_iterations=config.newton_max_iterations)
     return MonolithicProblem(mesh, order=config.order, fluid=fluid, solid=solid, bcs=bcs,
-                             steady=steady, newton=newton)
+                             steady=steady, newton=newton, extension=config.extension)
 
 
 def tip_point(config: Config) -> tuple[float, ...]:

@@ -11,7 +11,7 @@ contact pressure over the penalty.
 from __future__ import annotations
 
 import pytest
-from netgen.occ import Glue, MoveTo, OCCGeometry
+from netgen.occ import Glue, MoveTo, OCCGeometry, Y
 from ngsolve import CF, Mesh
 
 from workbench.contact import GapMonitor
@@ -75,3 +75,82 @@ def test_penalty_contact_stops_the_fingers_at_touching():
     # element size, and certainly no crossing
     assert -0.05 < g < 0.02
     print(f"penalty contact: smallest gap {g:.3e} (penalty {20 * E / 0.35:.3g})")
+
+
+def _strips(contact=(), ties=()):
+    """Two strips, 0.1 apart: the lower one's top ``floor`` faces the upper one's ``roof``."""
+    lower = MoveTo(0, 0).Rectangle(1, 0.2).Face()
+    lower.edges.Max(Y).name = "floor"
+    upper = MoveTo(0, 0.3).Rectangle(1, 0.2).Face()
+    upper.edges.Min(Y).name = "roof"
+    shape = Glue([lower, upper])
+    shape.faces.name = "solid"
+    mesh = Mesh(OCCGeometry(shape, dim=2).GenerateMesh(maxh=0.1))
+    mesh.Curve(2)
+    solid = SolidModel({"solid": NeoHooke.from_young(E, 0.3)}, contact=contact, ties=ties)
+    return MonolithicProblem(mesh, order=2, solid=solid, steady=True)
+
+
+def _tied_strips(stiffness: float):
+    from workbench.solid import Tie
+
+    return _strips(ties=(Tie("roof", "floor", stiffness, search_distance=0.15),))
+
+
+def _force_on_upper_strip(problem, direction):
+    """The residual's work on a unit translation of the upper strip (its net force)."""
+    from ngsolve import GridFunction, IfPos, InnerProduct, y
+
+    d = problem.component("d")
+    up = IfPos(y - 0.25, 1.0, 0.0)
+    probe = GridFunction(d.space)
+    probe.Set(CF((up * direction[0], up * direction[1])))
+    problem.newton.residual_norm()
+    return InnerProduct(problem.newton._r, probe.vec)
+
+
+def test_penalty_contact_pushes_along_the_current_normal_of_turned_walls():
+    """Both strips turned by 60 degrees, the upper one pushed into the lower by delta
+    across them: the contact force is k delta per length along the turned normal."""
+    import math
+
+    from ngsolve import IfPos, cos, sin, x, y
+
+    k, delta, th = 40.0, 0.01, math.radians(60.0)
+    problem = _strips(contact=(PenaltyContact("roof", "floor", stiffness=k,
+                                              search_distance=0.15),))
+    n = (-math.sin(th), math.cos(th))  # the turned normal of the floor, towards the roof
+    push = -(0.1 + delta) * IfPos(y - 0.25, 1.0, 0.0)
+    problem.component("d").Set(CF((cos(th) * x - sin(th) * y - x + push * n[0],
+                                   sin(th) * x + cos(th) * y - y + push * n[1])))
+    problem.update_state_loads()  # pair the walls in the deformed configuration
+    along = _force_on_upper_strip(problem, n)
+    across = _force_on_upper_strip(problem, (n[1], -n[0]))
+    assert abs(along) == pytest.approx(k * delta * 1.0, rel=2e-2)  # over the unit length
+    assert abs(across) < 1e-6 * abs(along)  # frictionless: nothing along the walls
+
+
+def test_a_tie_resists_opening_and_sliding_its_gap_and_not_a_rigid_rotation_of_any_angle():
+    import math
+
+    from ngsolve import IfPos, cos, sin, x, y
+
+    k, delta = 50.0, 1e-4
+    problem = _tied_strips(k)
+    d = problem.component("d")
+    up = IfPos(y - 0.25, 1.0, 0.0)
+    r = problem.newton
+
+    def force(direction):
+        return _force_on_upper_strip(problem, direction)
+
+    d.Set(CF((0.0, delta * up)))  # the upper strip lifted: the gap opens by delta
+    lift = force((0, 1))
+    assert lift == pytest.approx(k * delta * 1.0, rel=1e-3)  # k delta over the unit length
+    d.Set(CF((delta * up, 0.0)))  # slid: the block's shear modulus, a quarter
+    assert force((1, 0)) == pytest.approx(0.25 * k * delta, rel=1e-3)
+
+    for degrees in (5.0, 84.0, 180.0):
+        th = math.radians(degrees)
+        d.Set(CF((cos(th) * x - sin(th) * y - x, sin(th) * x + cos(th) * y - y)))
+        assert r.residual_norm() < 1e-9 * abs(lift)

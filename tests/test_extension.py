@@ -1,6 +1,7 @@
 """Mesh extensions: the compression-stiffened one keeps a squeezed mesh more regular."""
 
 import numpy as np
+import pytest
 from netgen.geom2d import unit_square
 from ngsolve import (
     ET,
@@ -20,6 +21,7 @@ from ngsolve import (
     y,
 )
 
+from workbench.errors import DegenerateMesh
 from workbench.extension import SCALE, get_extension
 from workbench.newton import Newton
 
@@ -80,7 +82,8 @@ def test_relaxing_the_extension_moves_only_the_fluid_mesh_and_carries_a_translat
     import models.pneunet as pn
     from workbench.params import make_config
 
-    _, problem = pn.build(make_config(pn.Config, {"variant": "chamber2d"}))
+    config = make_config(pn.Config, {"variant": "chamber2d", "extension": "harmonic_meshdep"})
+    _, problem = pn.build(config)
     d = problem.component("d")
     shift = (1e-3, -2e-3)
     d.Set(CoefficientFunction(shift), definedon=problem.mesh.Materials("silicone"))
@@ -93,3 +96,35 @@ def test_relaxing_the_extension_moves_only_the_fluid_mesh_and_carries_a_translat
     pts = problem.mesh.MapToAllElements({ET.TRIG: IntegrationRule(ET.TRIG, 4)}, air)
     values = np.asarray(d(pts)).reshape(-1, 2)
     assert np.allclose(values, shift, rtol=0, atol=1e-10)
+
+
+@pytest.mark.parametrize("extension", ["pseudo_solid", "harmonic_meshdep"])
+def test_only_the_pseudo_solid_extension_carries_a_large_rotation(extension):
+    """The free actuator's gravity sag turns its chambers by tens of degrees: relaxed from a
+    perturbed start, the pseudo-solid air turns rigidly with the silicone, a harmonic
+    extension does not (a linear field solves it only with a constant stiffness)."""
+    import math
+
+    from ngsolve import cos
+
+    import models.pneunet as pn
+    from workbench.params import make_config
+
+    config = make_config(pn.Config, {"variant": "chamber2d", "extension": extension})
+    _, problem = pn.build(config)
+    th = math.radians(60.0)
+    rotation = CoefficientFunction((cos(th) * x - sin(th) * y - x, sin(th) * x + cos(th) * y - y))
+    d = problem.component("d")
+    d.Set(rotation)
+    D = d.space
+    air, silicone = problem.mesh.Materials("air"), problem.mesh.Materials("silicone")
+    inside = np.array(D.GetDofs(air) & ~D.GetDofs(silicone), dtype=bool)
+    values = d.vec.FV().NumPy()
+    values[inside] += 2e-5 * np.random.default_rng(1).standard_normal(inside.sum())
+    if extension != "pseudo_solid":
+        with pytest.raises(DegenerateMesh):  # folded at the chamber's corners: never used
+            problem.relax_extension()
+        return
+    problem.relax_extension()
+    pts = problem.mesh.MapToAllElements({ET.TRIG: IntegrationRule(ET.TRIG, 4)}, air)
+    assert np.abs(np.asarray(d(pts)) - np.asarray(rotation(pts))).max() < 1e-9

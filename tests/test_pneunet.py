@@ -62,9 +62,11 @@ def test_gravity_alone_bends_the_free_actuator_down():
 
 
 def test_touching_walls_stop_a_run_without_contact_with_a_typed_error():
+    # without the bridges across the channel the chamber layer, held at its two ends only,
+    # folds under 5 kPa until a chamber's corner meets its neighbour's wall
     with pytest.raises(ContactRequired) as info:
         _run(variant="section2d", model="fem", chambers=3, contact="monitor", gravity=False,
-             ramp_time=1.0, steps=40)
+             channel_bridges=False, ramp_time=1.0, steps=40)
     err = info.value
     assert err.details["pair"] in ("gap1", "gap2")
     assert err.details["gap"] <= 0.0
@@ -75,12 +77,12 @@ def test_touching_walls_stop_a_run_without_contact_with_a_typed_error():
     assert part.series["inlet_pressure"][-1] < 20e3
 
 
-def test_penalty_contact_carries_the_section_to_the_peak_pressure():
+def test_the_section_bends_down_to_the_peak_pressure_with_its_walls_apart():
+    # the bridged section bends as a whole: its chambers turn apart, the gaps open
     res = _run(variant="section2d", model="fem", chambers=3, ramp_time=1.0, steps=20)
     q = res.quantities
     assert q["peak_pressure"] == pytest.approx(50e3)
-    assert q["gap_min"] < 0  # the walls are in contact ...
-    assert q["gap_min"] > -0.2e-3  # ... and penetrate less than a fifth of an element
+    assert q["gap_min"] > 1e-3  # of the 2 mm between the chambers
     assert q["tip_dy"] < q["tip_dy_gravity"] - 5e-3  # it bends down, towards the paper
 
 

@@ -526,7 +526,8 @@ class MonolithicProblem:
         makes that step jump the mesh to this problem's extension, a mesh
         velocity of (difference) / dt.  Only the displacement dofs inside the
         fluid move; the extension rows depend on nothing else.  Returns the
-        Newton iterations.
+        Newton iterations; raises :class:`DegenerateMesh` (step 0) if the
+        extension folds the fluid mesh for this displacement.
         """
         if not self.fsi:
             return 0
@@ -543,6 +544,7 @@ class MonolithicProblem:
         newton = Newton(self.a, None, self.gfu, free, self.solver, NewtonSettings(atol=0.0))
         iterations = newton.solve().iterations
         self.newton.invalidate()  # the shared matrix now holds the extension's Jacobian
+        self.check_mesh(self.time.Get(), 0)
         return iterations
 
     def check_mesh(self, time: float, step: int) -> float:

@@ -33,7 +33,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
-from ngsolve import CoefficientFunction, Grad, InnerProduct
+from ngsolve import CoefficientFunction, Grad, InnerProduct, Inv
 
 from .kinematics import area_vector, deformation_gradient, surface_deformation_gradient
 from .materials import first_piola
@@ -72,9 +72,12 @@ class PenaltyContact:
 
     Every integration point of ``master`` is paired with the closest point
     of ``minion`` in the deformed configuration (NGSolve's
-    ``ContactBoundary``); the penetration ``g = (x_master - x_minion) . N``
-    along the master's outward reference normal ``N`` is penalised by the
-    pressure ``stiffness * max(g, 0)``, acting on both sides.  The pairs are
+    ``ContactBoundary``); the penetration ``g = (x_master - x_minion) . n``
+    along the master's current outward normal ``n`` (``cof(F) N``
+    normalised: walls that have turned with the bending actuator are measured
+    across, not along the reference normal) is penalised by the pressure
+    ``stiffness * max(g, 0)`` per reference area along ``n``, acting on both
+    sides.  The pairs are
     searched again at the start of every time step (and load increment)
     and kept during its Newton iterations, so the sliding within one step
     must be small; the contact force is implicit.
@@ -98,14 +101,21 @@ class PenaltyContact:
 
 @dataclass(frozen=True)
 class Tie:
-    """A distributed linear spring bridging the gap between boundaries ``master`` and ``minion``.
+    """An elastic bridge across the gap between boundaries ``master`` and ``minion`` (2D).
 
     Each integration point of ``master`` is tied to the closest point of
-    ``minion`` in the reference configuration (the pairs never change) by
-    the traction ``stiffness (d_master - d_minion)`` per reference area,
-    equal and opposite on the two sides.  Linear in the displacement
-    difference: meant for bridges that stretch and shear little while they
-    rotate little.
+    ``minion`` in the reference configuration (the pairs never change): the
+    two ends of a short block of material bridging the gap.  Its deformation
+    gradient is ``F_b = [t | g] [T | G]^-1`` from the master's tangent ``T``
+    and the gap vector ``G`` (minion to master point), turned and stretched
+    to ``t`` and ``g``; with ``R_b`` the rotation of its polar decomposition
+    the energy per reference length is ``stiffness / 2 |g - R_b G|^2``.  A
+    rigid motion of any angle costs nothing.  For small motions across a gap
+    ``H`` it is the plane-strain energy of an incompressible isotropic block
+    of modulus ``stiffness H``: opening the gap by ``delta`` takes the
+    traction ``stiffness delta``, sliding its faces by ``delta`` a quarter of
+    it (the shear modulus of an incompressible solid is a quarter of its
+    plane-strain modulus).
 
     Attributes
     ----------
@@ -270,6 +280,33 @@ class PairForceLoads:
         return out
 
 
+def _tie_variation(X, d, w):
+    """The first variation of a :class:`Tie`'s energy ``|g - R_b G|^2 / 2`` in the
+    direction of the test function ``w``.
+
+    Written out (``e . (dg - dphi J R_b G)``, ``phi`` the polar angle of
+    ``F_b``, ``J`` the quarter turn) so that it tests the momentum balance
+    whatever field the test function belongs to; NGSolve linearises it into
+    the energy's (symmetric) Hessian.
+    """
+    from ngsolve import specialcf, sqrt
+
+    G = X - X.Other()
+    g = X + d - (X.Other() + d.Other())
+    T = specialcf.tangential(2)
+    t = T + Grad(d).Trace() * T  # the deformed tangent (the surface gradient's action)
+    A_inv = Inv(CoefficientFunction((T[0], G[0], T[1], G[1]), dims=(2, 2)))
+    Fb = CoefficientFunction((t[0], g[0], t[1], g[1]), dims=(2, 2)) * A_inv
+    c, s = Fb[0, 0] + Fb[1, 1], Fb[1, 0] - Fb[0, 1]  # R_b = (c, -s; s, c) / |(c, s)|
+    n2 = c * c + s * s
+    RG = CoefficientFunction((c * G[0] - s * G[1], s * G[0] + c * G[1])) / sqrt(n2)
+    dg = w - w.Other()
+    dt = Grad(w).Trace() * T
+    dF = CoefficientFunction((dt[0], dg[0], dt[1], dg[1]), dims=(2, 2)) * A_inv
+    dphi = (c * (dF[1, 0] - dF[0, 1]) - s * (dF[0, 0] + dF[1, 1])) / n2
+    return InnerProduct(g - RG, dg - dphi * CoefficientFunction((-RG[1], RG[0])))
+
+
 class ContactTerms:
     """The :class:`PenaltyContact` pairs and :class:`Tie` springs of a solid, attached to
     one nonlinear form.
@@ -289,7 +326,7 @@ class ContactTerms:
 
     def __init__(self, mesh, contacts, ties, materials: str, d, w, form, d_state,
                  order: int = 6):
-        from ngsolve import ContactBoundary, IfPos, x, y, z
+        from ngsolve import ContactBoundary, IfPos, sqrt, x, y, z
 
         from .kinematics import outward_normal
 
@@ -299,15 +336,18 @@ class ContactTerms:
         for c in contacts:
             cb = ContactBoundary(mesh.Boundaries(c.master), mesh.Boundaries(c.minion),
                                  volume=False)
-            N = outward_normal(mesh, c.master, materials)
-            g = InnerProduct(X + d - (X.Other() + d.Other()), N)
-            cb.AddIntegrator(IfPos(g, c.stiffness * g, 0.0) * InnerProduct(N, w - w.Other()))
+            n = area_vector(d, mesh.dim, outward_normal(mesh, c.master, materials))
+            n = n / sqrt(InnerProduct(n, n))  # the master's current outward normal
+            g = InnerProduct(X + d - (X.Other() + d.Other()), n)
+            cb.AddIntegrator(IfPos(g, c.stiffness * g, 0.0) * InnerProduct(n, w - w.Other()))
             self.pairs.append((cb, c))
         self.ties = []
+        if ties and mesh.dim != 2:
+            raise ValueError("Tie springs are implemented for 2D meshes")
         for t in ties:  # paired once, in the reference configuration
             cb = ContactBoundary(mesh.Boundaries(t.master), mesh.Boundaries(t.minion),
                                  volume=False)
-            cb.AddIntegrator(t.stiffness * InnerProduct(d - d.Other(), w - w.Other()))
+            cb.AddIntegrator(t.stiffness * _tie_variation(X, d, w))
             cb.Update(d_state, form, order, t.search_distance)  # d_state: the reference
             self.ties.append(cb)
 
