@@ -218,6 +218,9 @@ class Config:
                            "free actuator's gravity sag turns its chambers by tens of "
                            "degrees: a harmonic extension does not carry a rotation, the "
                            "frame-indifferent pseudo-solid does)", choices=tuple(EXTENSIONS))
+    smagorinsky: float = param(0.0, "", "Smagorinsky constant C_s of an eddy viscosity "
+                               "(C_s h)^2 |S| for air flow the mesh does not resolve (the "
+                               "channel jets of fast ramps); 0: none", min=0.0, max=1.0)
     time_scheme: str = param("implicit_euler", "", "time discretisation (the ramp is slow "
                              "against the air's and the silicone's dynamics: implicit Euler "
                              "damps what the steps cannot resolve)",
@@ -697,7 +700,8 @@ def build_problem(config: Config, mesh, steady: bool = False, air_as_solid: bool
                        membranes={"paper": paper()}, contact=contact, ties=ties)
     fluid = None
     if config.model == "fsi" and not air_as_solid:
-        fluid = FluidModel(rho=RHO_AIR, nu=MU_AIR / RHO_AIR, region="air")
+        fluid = FluidModel(rho=RHO_AIR, nu=MU_AIR / RHO_AIR, region="air",
+                           smagorinsky=config.smagorinsky)
         bcs = BoundaryConditions(velocity_dirichlet="clamp", displacement_dirichlet="clamp",
                                  backflow="inlet")
     else:

@@ -653,6 +653,7 @@ def run(config: Config, progress=None, out_dir=None):
                "mean_axial_force": -mean_fx * body_height,
                "mean_axial_force_per_depth": -mean_fx,
                "tail_amplitude": 0.5 * float(y_tail.max() - y_tail.min()),
+               "a4_amplitude": 0.5 * float(np.ptp(series["y_A4"][last])),
                "youngs_modulus": E,
                "swim_speed_change": control.last_change}
         out.update(wave_quantities(series, c))
@@ -662,14 +663,30 @@ def run(config: Config, progress=None, out_dir=None):
 
 
 def accuracy_ladder(base: dict):
-    """The accuracy study's ladder: order 2, 3 at mesh levels 0, 1 (errors against the
-    finest rung), on two activation cycles."""
+    """The accuracy study's ladder: the eel in vacuum over one activation cycle.
+
+    In water no run with the calibrated muscles gets through the first cycle
+    on the meshes this machine affords (docs/soft_eel.md), so the ladder
+    measures the robot's own discretisation: the body and tail driven over
+    one cycle with smooth switching (``rise_fraction`` 0.25) and the muscles
+    ramped in over it, order 2 and 3, body elements of 6, 3 and 1.5 mm, 80,
+    160 and 320 steps per cycle.  Quantities: the tail's and the mid-body
+    marker A4's lateral amplitude over the cycle; errors against the finest
+    rung, the observed order along the body element size at k = 2.
+    """
     from workbench.ladder import LadderSpec
 
-    fixed = {"cycles": 2.0, "discard_cycles": 1.0, **dict(base)}
-    rungs = (("k2 L0", {"order": 2, "level": 0}), ("k3 L0", {"order": 3, "level": 0}),
-             ("k2 L1", {"order": 2, "level": 1}), ("k3 L1", {"order": 3, "level": 1}))
-    return LadderSpec(base=fixed, rungs=rungs, quantities=("mean_axial_force", "tail_amplitude"))
+    fixed = {"fluid": False, "cycles": 1.0, "ramp_cycles": 1.0, "rise_fraction": 0.25,
+             "average_cycles": 1, **dict(base)}
+
+    def rung(k, h_mm, steps):
+        return (f"k{k} h{h_mm:g} s{steps}",
+                {"order": k, "body_h": h_mm * 1e-3, "steps_per_cycle": steps})
+
+    rungs = (rung(2, 6, 160), rung(2, 3, 160), rung(2, 1.5, 160), rung(3, 3, 160),
+             rung(2, 3, 80), rung(2, 3, 320))
+    return LadderSpec(base=fixed, rungs=rungs, quantities=("tail_amplitude", "a4_amplitude"),
+                      sequence=("k2 h6 s160", "k2 h3 s160", "k2 h1.5 s160"))
 
 
 SCENE = Scene(name="soft_eel",

@@ -1,4 +1,4 @@
-"""The accuracy ladders of pneunet and robotic_fish, and the actuator's stability cases.
+"""The accuracy ladders of pneunet, robotic_fish and soft_eel, and the actuator's stability cases.
 
 Only what runs in seconds: the ladders and cases build valid configurations, a
 rejected case starts no solve, and the two coarsest pneunet rungs run.
@@ -13,7 +13,7 @@ from studies.stability import pneunet_cases, run_case
 from workbench.ladder import analyse, run_ladder
 
 
-@pytest.mark.parametrize("name", ["pneunet", "robotic_fish"])
+@pytest.mark.parametrize("name", ["pneunet", "robotic_fish", "soft_eel"])
 def test_ladder_rungs_are_valid_configs_and_the_sequence_is_among_them(name):
     scene = SCENES[name]
     spec = scene.ladder({})
@@ -24,6 +24,8 @@ def test_ladder_rungs_are_valid_configs_and_the_sequence_is_among_them(name):
         cfg = scene.make_config({**spec.base, **values})
         if name == "robotic_fish":
             assert cfg.dim == 2 and not cfg.fluid
+        if name == "soft_eel":
+            assert not cfg.fluid
     assert spec.reference is None  # no published value: against the finest rung
 
 
