@@ -218,9 +218,11 @@ class Config:
                            "free actuator's gravity sag turns its chambers by tens of "
                            "degrees: a harmonic extension does not carry a rotation, the "
                            "frame-indifferent pseudo-solid does)", choices=tuple(EXTENSIONS))
-    smagorinsky: float = param(0.0, "", "Smagorinsky constant C_s of an eddy viscosity "
+    smagorinsky: float = param(0.1, "", "Smagorinsky constant C_s of an eddy viscosity "
                                "(C_s h)^2 |S| for air flow the mesh does not resolve (the "
-                               "channel jets of fast ramps); 0: none", min=0.0, max=1.0)
+                               "eleven-chamber section's channel jets, 14 m/s at 0.1 s: "
+                               "without it its first step fails); 0: none", min=0.0,
+                               max=1.0)
     time_scheme: str = param("implicit_euler", "", "time discretisation (the ramp is slow "
                              "against the air's and the silicone's dynamics: implicit Euler "
                              "damps what the steps cannot resolve)",

@@ -51,6 +51,7 @@ def main(argv=None) -> int:
 
     def report(r):
         q = "  ".join(f"{k}={v:.6g}" for k, v in r.quantities.items() if v is not None)
+        q = q or r.failure
         print(f"  {r.label:<8} {r.status:<10} ndof {r.ndof:>7}  {r.wall_time_s:7.2f} s  {q}",
               file=sys.stderr)
 
@@ -68,11 +69,12 @@ def main(argv=None) -> int:
     with open(f"{stem}.csv", "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["rung", "ndof", "wall_time_s", "status"]
-                   + [f"{q}" for q in spec.quantities] + [f"err_{q}" for q in spec.quantities])
+                   + [f"{q}" for q in spec.quantities] + [f"err_{q}" for q in spec.quantities]
+                   + ["failure"])
         for r in rungs:
             w.writerow([r.label, r.ndof, f"{r.wall_time_s:.3f}", r.status]
                        + [r.quantities.get(q) for q in spec.quantities]
-                       + [r.errors.get(q) for q in spec.quantities])
+                       + [r.errors.get(q) for q in spec.quantities] + [r.failure])
     doc = analysis.to_dict()
     doc.update(scene=scene.name, base=dict(spec.base), study_wall_time_s=total)
     Path(f"{stem}.json").write_text(json.dumps(doc, indent=1, default=str))

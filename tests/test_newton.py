@@ -154,3 +154,28 @@ def test_an_inaccurate_first_solve_switches_on_iterative_refinement():
         newton.apply_inverse(r, du)
         assert newton.refinement_steps > steps
         assert relative_residual(r, du) < LINEAR_RTOL
+
+
+@pytest.mark.parametrize("stall_rtol", [1e-7, 0.0])
+def test_a_solve_that_stalls_far_below_its_start_stops_there(stall_rtol):
+    """Asked for 1e-18 (below the residual's round-off), Newton stalls after a reduction
+    of about 1e-15: accepted at the last iterate with ``stall_rtol``, a divergence without."""
+    mesh = Mesh(unit_square.GenerateMesh(maxh=0.1))
+    V = H1(mesh, order=2, dirichlet=".*")
+    u, v = V.TnT()
+    a = BilinearForm(V)
+    a += (grad(u) * grad(v) + u**3 * v) * dx
+    f = LinearForm(V)
+    f += -10 * v * dx
+    f.Assemble()
+    gf = GridFunction(V)
+    settings = NewtonSettings(rtol=1e-18, atol=0.0, floor_rtol=0.0, utol=0.0,
+                              stall_rtol=stall_rtol)
+    newton = Newton(a, f, gf, V.FreeDofs(), "umfpack", settings)
+    if stall_rtol == 0.0:
+        with pytest.raises(NewtonDivergence):
+            newton.solve()
+        return
+    stats = newton.solve()
+    assert stats.residuals[-1] <= 1e-7 * stats.residuals[0]
+    assert newton.residual_norm() == pytest.approx(stats.residuals[-1], rel=1e-6)

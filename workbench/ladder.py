@@ -56,11 +56,12 @@ class Rung:
     ndof: int = 0
     status: str = "not run"
     errors: dict[str, float] = field(default_factory=dict)
+    failure: str = ""  # a failed rung's typed reason, time and step
 
     def to_dict(self) -> dict[str, Any]:
         return {"label": self.label, "params": self.params, "quantities": self.quantities,
                 "wall_time_s": self.wall_time_s, "ndof": self.ndof, "status": self.status,
-                "errors": self.errors}
+                "errors": self.errors, "failure": self.failure}
 
 
 def run_ladder(scene, base: Mapping[str, Any], rungs: Iterable[tuple[str, Mapping[str, Any]]],
@@ -76,6 +77,7 @@ def run_ladder(scene, base: Mapping[str, Any], rungs: Iterable[tuple[str, Mappin
             res = scene.run(scene.make_config(params))
         except NumericalError as err:
             res = err.result
+            rung.failure = f"{err.reason} at t = {err.time:.6g} s, step {err.step}"
         if res is not None:
             rung.quantities = dict(res.quantities)
             rung.wall_time_s = res.wall_time_s

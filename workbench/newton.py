@@ -38,7 +38,11 @@ class NewtonSettings:
     start residual this solver has seen: a time step whose extrapolated
     start is already nearly exact (a stiff laminate at the turning point of
     its swing) would otherwise be asked for a reduction below the residual's
-    round-off.
+    round-off.  And a solve whose line search finds no acceptable step after
+    it has reduced the residual by ``stall_rtol`` or more has reached its
+    round-off floor above ``rtol`` (a first step under a tiny load: the
+    residual is the noise of terms many orders larger): it stops there, at
+    the last accepted iterate, instead of failing.
 
     Steps are controlled by the affine-invariant natural monotonicity test:
     a step ``x - omega du`` is accepted when the simplified correction
@@ -71,6 +75,7 @@ class NewtonSettings:
     min_damping: float = 1.0 / 64
     refresh: str = "cost"
     floor_rtol: float = 1e-10
+    stall_rtol: float = 1e-7
 
 
 #: Relative linear residual a solve must reach (iterative refinement, see
@@ -315,6 +320,10 @@ class Newton:
                     norm_du = Norm(self._du)
                     continue
                 omega *= 0.5
+                if omega < s.min_damping and res <= s.stall_rtol * stats.residuals[0]:
+                    self.x.vec.data = self._x0  # at the noise floor: keep the last iterate
+                    self.invalidate()
+                    return stats
                 if omega < s.min_damping:
                     stats.residuals.append(new)
                     self._check_finite(new, stats, time, step)
