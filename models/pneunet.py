@@ -46,7 +46,7 @@ Models (``model``):
 * ``fsi``: air (density 1.204 kg/m^3, viscosity 1.81e-5 Pa s),
   incompressible Navier-Stokes on the moving cavity mesh, no slip on the
   walls (the velocity is one field over air and silicone), monolithic with
-  the silicone and the harmonic mesh extension.  The air pressure is split
+  the silicone and the pseudo-solid mesh extension.  The air pressure is split
   as p = P(t) + p_dyn: the uniform part P acts on the cavity walls as the
   follower pressure of the FEM baseline -- exactly, because
   int P cof(F) : grad w = oint P cof(F) N . w (the Piola identity holds for
