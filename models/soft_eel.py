@@ -423,7 +423,7 @@ def _calibrate(key) -> float:
     from ngsolve import BilinearForm, GridFunction, LinearForm, Parameter, VectorH1, dx
 
     from workbench.linalg import direct_solver, factorize
-    from workbench.problem import integration_rules
+    from workbench.problem import integration_rules, quadrature_order
     from workbench.solid import PairForceLoads, stress_power
 
     c = dataclasses.replace(Config(), **dict(zip(_GEOMETRY, key, strict=True)), fluid=False)
@@ -431,7 +431,7 @@ def _calibrate(key) -> float:
     V = VectorH1(mesh, order=c.order, dirichlet="clamp")
     u, w = V.TnT()
     k = BilinearForm(V)
-    rules = integration_rules(2, 2 * c.order)  # as the run integrates
+    rules = integration_rules(2, quadrature_order(c.order))  # as the run integrates
     for region, mat in _materials(c, 1.0).items():
         k += stress_power(mat, u, w) * dx(definedon=mesh.Materials(region), intrules=rules)
     gf = GridFunction(V)

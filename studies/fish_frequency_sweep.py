@@ -51,7 +51,7 @@ def vacuum_resonances(base: dict, count: int = 4) -> list[float]:
 
     from models import robotic_fish as rf
     from workbench.params import make_config
-    from workbench.problem import integration_rules
+    from workbench.problem import integration_rules, quadrature_order
     from workbench.solid import stress_power
 
     config = make_config(rf.Config, {**base, "fluid": False})
@@ -60,7 +60,7 @@ def vacuum_resonances(base: dict, count: int = 4) -> list[float]:
     u, w = V.TnT()
     k = BilinearForm(V)
     m = BilinearForm(V)
-    rules = integration_rules(mesh.dim, 2 * config.order)  # as the runs integrate
+    rules = integration_rules(mesh.dim, quadrature_order(config.order))  # as the runs do
     for region, mat in rf.materials(config.dim).items():
         measure = dx(definedon=mesh.Materials(region), intrules=rules)
         k += stress_power(mat, u, w) * measure

@@ -320,11 +320,11 @@ class Newton:
                     norm_du = Norm(self._du)
                     continue
                 omega *= 0.5
-                if omega < s.min_damping and res <= s.stall_rtol * stats.residuals[0]:
-                    self.x.vec.data = self._x0  # at the noise floor: keep the last iterate
-                    self.invalidate()
-                    return stats
                 if omega < s.min_damping:
+                    if res <= s.stall_rtol * stats.residuals[0]:
+                        self.x.vec.data = self._x0  # at the noise floor: keep the last iterate
+                        self.invalidate()
+                        return stats
                     stats.residuals.append(new)
                     self._check_finite(new, stats, time, step)
                     raise NewtonDivergence(

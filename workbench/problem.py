@@ -111,6 +111,11 @@ _ELEMENT_TYPES = {
 }
 
 
+def quadrature_order(order: int) -> int:
+    """The quadrature order of every integral of a problem of polynomial order k: 2k."""
+    return 2 * order
+
+
 def integration_rules(dim: int, order: int, boundary: bool = False) -> dict:
     """Quadrature rules of one order for every element type of a volume or boundary integral.
 
@@ -204,7 +209,7 @@ class MonolithicProblem:
         if mesh_motion is not None and (solid is not None or steady):
             raise ValueError("a prescribed mesh motion is for unsteady fluid-only runs")
         self.mesh, self.order = mesh, order
-        self.intorder = 2 * order  # quadrature order of every integral (integration_rules)
+        self.intorder = quadrature_order(order)  # of every integral (integration_rules)
         self.fluid, self.solid = fluid, solid
         self.bcs = bcs or BoundaryConditions()
         self.steady = steady

@@ -294,7 +294,7 @@ def _tie_variation(X, d, w):
     G = X - X.Other()
     g = X + d - (X.Other() + d.Other())
     T = specialcf.tangential(2)
-    t = T + Grad(d).Trace() * T  # the deformed tangent (the surface gradient's action)
+    t = surface_deformation_gradient(d) * T  # the deformed tangent
     A_inv = Inv(CoefficientFunction((T[0], G[0], T[1], G[1]), dims=(2, 2)))
     Fb = CoefficientFunction((t[0], g[0], t[1], g[1]), dims=(2, 2)) * A_inv
     c, s = Fb[0, 0] + Fb[1, 1], Fb[1, 0] - Fb[0, 1]  # R_b = (c, -s; s, c) / |(c, s)|
