@@ -179,3 +179,106 @@ def test_a_solve_that_stalls_far_below_its_start_stops_there(stall_rtol):
     stats = newton.solve()
     assert stats.residuals[-1] <= 1e-7 * stats.residuals[0]
     assert newton.residual_norm() == pytest.approx(stats.residuals[-1], rel=1e-6)
+
+
+def _load_path(refresh_cost, clock=None, monkeypatch=None):
+    """Iterations, refreshes and residuals of a sequence of solves that keep the Jacobian."""
+    import workbench.newton as nw
+
+    if clock is not None:
+        monkeypatch.setattr(nw, "perf_counter", clock)
+    mesh = Mesh(unit_square.GenerateMesh(maxh=0.1))
+    V = H1(mesh, order=2, dirichlet=".*")
+    u, v = V.TnT()
+    from ngsolve import Parameter
+
+    load = Parameter(0.0)
+    a = BilinearForm(V)
+    a += (grad(u) * grad(v) + 200 * u**3 * v - load * v) * dx
+    gf = GridFunction(V)
+    newton = Newton(a, None, gf, V.FreeDofs(), "umfpack",
+                    NewtonSettings(refresh_cost=refresh_cost))
+    path = []
+    for k in range(1, 9):
+        load.Set(10.0 * k)
+        stats = newton.solve()
+        path.append((stats.iterations, stats.factorizations, tuple(stats.residuals)))
+    return path
+
+
+class _LoadedClock:
+    """A clock whose intervals are random over six decades: a machine under any load."""
+
+    def __init__(self, seed: int):
+        self.t, self.rng = 0.0, np.random.default_rng(seed)
+
+    def __call__(self) -> float:
+        self.t += 10.0 ** self.rng.uniform(-3, 3)
+        return self.t
+
+
+def test_the_refresh_rule_does_not_depend_on_the_clock(monkeypatch):
+    """With a fixed refresh cost the iteration path (residuals, refreshes) is the same
+    whatever the timings; with the measured one (refresh_cost=None) it is not."""
+    real = _load_path(20.0)
+    assert sum(n for _, n, _ in real) >= 2  # the path refreshes: the rule is exercised
+    assert _load_path(20.0, _LoadedClock(1), monkeypatch) == real
+    assert _load_path(20.0, _LoadedClock(2), monkeypatch) == real
+    measured = [_load_path(None, _LoadedClock(seed), monkeypatch) for seed in (1, 2, 3)]
+    assert any(path != measured[0] for path in measured[1:])
+
+
+def test_a_solve_that_fails_on_kept_jacobians_restarts_with_fresh_ones(monkeypatch):
+    """The kept-Jacobian attempt is made to fail after a wandering step; the solve
+    restarts from its start with a fresh Jacobian each iteration and converges."""
+    mesh = Mesh(unit_square.GenerateMesh(maxh=0.1))
+    V = H1(mesh, order=2, dirichlet=".*")
+    u, v = V.TnT()
+    a = BilinearForm(V)
+    a += (grad(u) * grad(v) + 200 * u**3 * v - 40 * v) * dx
+    gf = GridFunction(V)
+    newton = Newton(a, None, gf, V.FreeDofs(), "umfpack", NewtonSettings())
+    original = Newton._iterate
+    calls = []
+
+    def wander_then_fail(self, stats, res, target, reuse, time, step):
+        calls.append(reuse)
+        if reuse:  # a kept-Jacobian path that ends far from the start, then fails
+            self._kept_used = True
+            self.x.vec.FV().NumPy()[:] += 1e3 * np.array(list(self.freedofs), dtype=float)
+            stats.residuals.append(self.residual_norm())
+            raise NewtonDivergence("damping exhausted", time=time, step=step,
+                                   residuals=stats.residuals)
+        return original(self, stats, res, target, reuse, time, step)
+
+    monkeypatch.setattr(Newton, "_iterate", wander_then_fail)
+    stats = newton.solve(step=3)
+    assert calls == [True, False] and stats.restarts == 1
+    assert stats.residuals[-1] <= 1e-8 * stats.residuals[0]
+    # the restart began at the solve's start, not at the wandered iterate
+    assert stats.residuals[2] == stats.residuals[0]
+
+
+def test_a_restart_that_fails_too_reports_both_histories(monkeypatch):
+    mesh = Mesh(unit_square.GenerateMesh(maxh=0.2))
+    V = H1(mesh, order=2, dirichlet=".*")
+    u, v = V.TnT()
+    a = BilinearForm(V)
+    a += (grad(u) * grad(v) - 1 * v) * dx
+    gf = GridFunction(V)
+    newton = Newton(a, None, gf, V.FreeDofs(), "umfpack", NewtonSettings())
+
+    def fail(self, stats, res, target, reuse, time, step):
+        self._kept_used = reuse
+        stats.residuals.append(2.0 * res if reuse else 3.0 * res)
+        raise NewtonDivergence("damping exhausted", time=time, step=step,
+                               residuals=stats.residuals)
+
+    monkeypatch.setattr(Newton, "_iterate", fail)
+    with pytest.raises(NewtonDivergence) as info:
+        newton.solve(time=0.5, step=7)
+    err = info.value
+    r0 = err.residuals[0]
+    assert err.residuals == [r0, 3.0 * r0]
+    assert err.details["residuals_with_kept_jacobians"] == [r0, 2.0 * r0]
+    assert "fresh Jacobian at every iteration" in str(err) and err.step == 7

@@ -145,8 +145,9 @@ def test_service_killed_mid_sweep_recovers(start_service):  # noqa: F811
     assert not list((svc2.data_dir / "tmp").glob("*.h5"))
 
 
-#: Crank-Nicolson without damping and a huge step: Newton does not converge at t = 1 s.
-DIVERGING = {"case": "CSM3", "order": 2, "dt": 1.0, "end_time": 2.0,
+#: Crank-Nicolson without damping and a huge step: Newton does not converge at t = 4 s,
+#: neither with kept nor with fresh Jacobians (the first step, t = 2 s, converges).
+DIVERGING = {"case": "CSM3", "order": 2, "dt": 2.0, "end_time": 4.0,
              "time_scheme": "crank_nicolson", "theta_shift": 0.0}
 
 

@@ -20,6 +20,7 @@ class NewtonStats:
     iterations: int = 0
     factorizations: int = 0
     residuals: list[float] = field(default_factory=list)
+    restarts: int = 0  # restarts with a fresh Jacobian at every iteration (see Newton.solve)
 
 
 @dataclass
@@ -56,13 +57,23 @@ class NewtonSettings:
 
     * ``"cost"`` (default): from the contraction ``theta = |du_next| / |du|``
       the iterations still needed with the kept factorisation are predicted,
-      ``log(target / r) / log(theta)``; at the measured seconds of one
-      iteration (residual plus solve) and of one refresh (assembly plus
-      factorisation) the refresh is taken when the kept factorisation would
-      cost more than a refresh followed by two iterations.  Where a
-      factorisation costs ten iterations this keeps Jacobians contracting
-      by up to about 0.45, where it costs two only those below about 0.05.
+      ``log(target / r) / log(theta)``; the refresh is taken when the kept
+      factorisation would cost more than a refresh followed by two
+      iterations, a refresh (assembly plus factorisation) costing
+      ``refresh_cost`` iterations (residual plus solve).  Where a refresh
+      costs ten iterations this keeps Jacobians contracting by up to about
+      0.45, where it costs two only those below about 0.05.
     * ``"rate"``: refresh when ``theta`` exceeds ``slow_rate``.
+
+    ``refresh_cost`` is a fixed number so that a run takes the same iteration
+    path on every machine and under any load: the same residuals, the same
+    refreshes, the same outcome.  The default, 20, is the cost measured on the
+    Turek-Hron FSI3 Jacobian (k = 3, 54k unknowns, MKL PARDISO: a refresh of
+    0.78 s against 0.041 s per iteration); a run reports its own measured
+    ratio as ``refresh_cost_measured``.  ``refresh_cost=None`` uses the
+    measured seconds (running means) instead: adaptive, but the iteration
+    path, and next to a failure the outcome, then depends on the machine's
+    load.
     """
 
     rtol: float = 1e-8
@@ -74,6 +85,7 @@ class NewtonSettings:
     slow_rate: float = 0.25
     min_damping: float = 1.0 / 64
     refresh: str = "cost"
+    refresh_cost: float | None = 20.0
     floor_rtol: float = 1e-10
     stall_rtol: float = 1e-7
 
@@ -137,6 +149,7 @@ class Newton:
         self.residual_scale = 0.0  # largest start residual so far (the round-off floor's scale)
         self.seconds_factorize: float | None = None  # running means, for the refresh rule
         self.seconds_iteration: float | None = None
+        self._kept_used = False  # the last iteration sequence stepped with a kept Jacobian
 
     def residual_norm(self) -> float:
         """Evaluate the residual at the current iterate into ``self._r``; its free-dof norm."""
@@ -231,14 +244,23 @@ class Newton:
         s = self.settings
         if not s.reuse or contraction >= 1.0:
             return True
-        if s.refresh == "rate" or self.seconds_factorize is None or not self.seconds_iteration:
+        cost = s.refresh_cost if s.refresh_cost is not None else self.measured_refresh_cost
+        if s.refresh == "rate" or cost is None:
             return contraction > s.slow_rate
         if contraction <= 0.0:
             return False
         needed = math.log(target / res) / math.log(contraction)
         if needed >= iterations_left:
             return True
-        return needed * self.seconds_iteration > self.seconds_factorize + 2 * self.seconds_iteration
+        return needed > cost + 2
+
+    @property
+    def measured_refresh_cost(self) -> float | None:
+        """Seconds of a refresh over seconds of an iteration (running means); None before
+        both were timed."""
+        if self.seconds_factorize is None or not self.seconds_iteration:
+            return None
+        return self.seconds_factorize / self.seconds_iteration
 
     def time_irreducible(self, repeats: int = 3) -> float:
         """Seconds of one residual evaluation plus one solve with the existing factorisation.
@@ -271,6 +293,12 @@ class Newton:
         """Iterate to convergence; raise :class:`NewtonDivergence` if it fails.
 
         ``rtol`` overrides the settings' relative tolerance for this solve.
+        A solve that fails after it iterated on a kept Jacobian (the kept
+        corrections can lead the iterate where no damped step of a fresh
+        one is accepted either: seen on the fish's stiff laminate) is
+        restarted once from its start with a fresh Jacobian at every
+        iteration; the failure is raised only if that fails too, with both
+        residual histories.
         """
         s = self.settings
         stats = NewtonStats()
@@ -282,8 +310,42 @@ class Newton:
                      s.floor_rtol * self.residual_scale)
         if res <= target:
             return stats
+        if not s.reuse:
+            self._iterate(stats, res, target, False, time, step)
+            return stats
+        start = self.x.vec.CreateVector()
+        start.data = self.x.vec
+        try:
+            self._iterate(stats, res, target, True, time, step)
+        except NewtonDivergence as err:
+            if not self._kept_used or not math.isfinite(stats.residuals[-1]):
+                raise
+            self.x.vec.data = start
+            self.residual_norm()
+            first = list(stats.residuals)
+            retry = NewtonStats(residuals=[res])
+            try:
+                self._iterate(retry, res, target, False, time, step)
+            except NewtonDivergence as again:
+                again.details["residuals_with_kept_jacobians"] = first
+                again.message += (f"; also with a fresh Jacobian at every iteration (first "
+                                  f"attempt: {err.message})")
+                again.args = (again.describe(),)
+                raise
+            stats.iterations += retry.iterations
+            stats.factorizations += retry.factorizations
+            stats.residuals = first + retry.residuals
+            stats.restarts += 1
+        return stats
+
+    def _iterate(self, stats: NewtonStats, res: float, target: float, reuse: bool,
+                 time: float, step: int) -> None:
+        """The damped iteration from the current iterate (residual ``res`` in ``self._r``);
+        ``reuse``: keep factorisations by the refresh rule, else refresh every iteration."""
+        s = self.settings
+        self._kept_used = False
         fresh = False
-        if self.inv is None or not s.reuse:
+        if self.inv is None or not reuse:
             self._factor(stats)
             fresh = True
         self.apply_inverse(self._r, self._du)
@@ -297,6 +359,8 @@ class Newton:
                 break  # the correction is at round-off: the residual is its noise floor
             stats.iterations += 1
             self._x0.data = self.x.vec
+            if not fresh:
+                self._kept_used = True
             while True:
                 t_it = perf_counter()
                 self.x.vec.data = self._x0 - omega * self._du
@@ -324,7 +388,7 @@ class Newton:
                     if res <= s.stall_rtol * stats.residuals[0]:
                         self.x.vec.data = self._x0  # at the noise floor: keep the last iterate
                         self.invalidate()
-                        return stats
+                        return
                     stats.residuals.append(new)
                     self._check_finite(new, stats, time, step)
                     raise NewtonDivergence(
@@ -335,15 +399,14 @@ class Newton:
             omega = min(1.0, 2 * omega)
             if res <= target:
                 break
-            if self._should_refresh(contraction, res, target,
-                                    s.max_iterations - stats.iterations):
+            if not reuse or self._should_refresh(contraction, res, target,
+                                                 s.max_iterations - stats.iterations):
                 self._factor(stats)
                 fresh = True
                 self.apply_inverse(self._r, self._du)
             else:
                 fresh = False
                 self._du.data = self._du_bar
-        return stats
 
     def _factor(self, stats: NewtonStats) -> None:
         self.factorize()

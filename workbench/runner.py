@@ -158,7 +158,8 @@ def finish_run(rec: Recorder, config, record: Callable[[int, float], None],
             per_step = (_time.perf_counter() - t_loop) / max(log.steps, 1)
             irreducible = problem.newton.time_irreducible()
             meta.update(wall_per_step_s=per_step, irreducible_step_s=irreducible,
-                        step_cost_ratio=per_step / irreducible)
+                        step_cost_ratio=per_step / irreducible,
+                        refresh_cost_measured=problem.newton.measured_refresh_cost)
     except NumericalError as err:
         err.result = result("failed", err.to_dict())
         _write(rec, err.result)

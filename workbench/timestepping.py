@@ -35,10 +35,12 @@ class SolveLog:
     det_F_min: float = 1.0
     load_splits: int = 0  # steady solves: how often the load increment was halved
     substeps: int = 0  # time steps retried in halves after a Newton divergence
+    newton_restarts: int = 0  # solves restarted with fresh Jacobians (Newton.solve)
 
     def add(self, stats) -> None:
         self.newton_iterations += stats.iterations
         self.factorizations += stats.factorizations
+        self.newton_restarts += stats.restarts
 
     def to_dict(self) -> dict:
         n = max(self.steps, 1)
@@ -47,7 +49,7 @@ class SolveLog:
                 "newton_iterations_per_step": self.newton_iterations / n,
                 "factorizations_per_step": self.factorizations / n,
                 "det_F_min": self.det_F_min, "load_splits": self.load_splits,
-                "substeps": self.substeps}
+                "substeps": self.substeps, "newton_restarts": self.newton_restarts}
 
 
 #: Newton iterations within which a load increment counts as easy (``solve_steady(grow=True)``).
