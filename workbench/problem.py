@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from ngsolve import (
     BND,
+    CELL,
     ET,
     H1,
     VOL,
@@ -39,6 +40,7 @@ from ngsolve import (
     InnerProduct,
     IntegrationRule,
     LinearForm,
+    NodeId,
     Parameter,
     VectorH1,
     ds,
@@ -126,6 +128,39 @@ def integration_rules(dim: int, order: int, boundary: bool = False) -> dict:
     time step's operator.  The problem integrates every term with one order.
     """
     return {et: IntegrationRule(et, order) for et in _ELEMENT_TYPES[dim, boundary]}
+
+
+def corner_cells(mesh, region: str) -> list[int]:
+    """Numbers of the simplex cells of ``region`` whose vertices all lie on its boundary.
+
+    Such a cell (a box corner of a cavity, a narrow channel one cell wide) has
+    no pressure vertex of its own, and the Taylor-Hood pair then has pressure
+    modes that no velocity sees: on the two-chamber 3D actuator with rigid
+    walls, seven exact zero eigenvalues of the discrete inf-sup operator
+    (B A^-1 B^T against the pressure mass matrix), each a pressure spike at a
+    cavity corner.  Next to a soft wall such a mode is nearly free: the
+    coupled run carried corner pressures of -295 kPa under a 10 kPa inlet
+    pressure.  In 3D :class:`MonolithicProblem` gives these cells' velocity
+    the cell bubble (order 4), which ties the pressure gradient in them to
+    the flow: the zero eigenvalues become 3e-5 and larger (the physical modes
+    of chambers joined by a narrow channel).  In 2D the corner triangles
+    leave P2-P1 stable (a square with such corners: smallest eigenvalue
+    0.126), so 2D spaces are left as they are.  The boundary counts every
+    boundary element and every vertex shared with another region.
+    """
+    fluid = mesh.Materials(region).Mask()
+    simplex = ET.TET if mesh.dim == 3 else ET.TRIG
+    own, shared = [], set()
+    for el in mesh.Elements(VOL):
+        vs = [v.nr for v in el.vertices]
+        if fluid[el.index]:
+            if el.type == simplex:
+                own.append((el.nr, vs))
+        else:
+            shared.update(vs)
+    for el in mesh.Elements(BND):
+        shared.update(v.nr for v in el.vertices)
+    return [nr for nr, vs in own if all(v in shared for v in vs)]
 
 
 class _Terms:
@@ -258,7 +293,14 @@ class MonolithicProblem:
         mesh, k, bcs = self.mesh, self.order, self.bcs
         spaces, self.fields = [], []
         if self.has_v:
-            spaces.append(VectorH1(mesh, order=k, dirichlet=bcs.velocity_dirichlet))
+            V = VectorH1(mesh, order=k, dirichlet=bcs.velocity_dirichlet)
+            self.bubble_cells = (corner_cells(mesh, self.fluid.region)
+                                 if self.fluid is not None and self.dim == 3 and k < 4 else [])
+            for nr in self.bubble_cells:
+                V.SetOrder(NodeId(CELL, nr), 4)
+            if self.bubble_cells:
+                V.Update()
+            spaces.append(V)
             self.fields.append("v")
         if self.has_p:
             if self.fsi:
