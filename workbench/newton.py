@@ -149,7 +149,7 @@ class Newton:
         self.residual_scale = 0.0  # largest start residual so far (the round-off floor's scale)
         self.seconds_factorize: float | None = None  # running means, for the refresh rule
         self.seconds_iteration: float | None = None
-        self._kept_used = False  # the last iteration sequence stepped with a kept Jacobian
+        self._kept_used = False  # the last iteration sequence accepted a kept Jacobian's step
 
     def residual_norm(self) -> float:
         """Evaluate the residual at the current iterate into ``self._r``; its free-dof norm."""
@@ -359,8 +359,6 @@ class Newton:
                 break  # the correction is at round-off: the residual is its noise floor
             stats.iterations += 1
             self._x0.data = self.x.vec
-            if not fresh:
-                self._kept_used = True
             while True:
                 t_it = perf_counter()
                 self.x.vec.data = self._x0 - omega * self._du
@@ -394,6 +392,8 @@ class Newton:
                     raise NewtonDivergence(
                         "no acceptable step along the Newton direction (damping exhausted)",
                         time=time, step=step, residuals=stats.residuals)
+            if not fresh:
+                self._kept_used = True  # the iterate moved along a kept Jacobian's step
             stats.residuals.append(new)
             res = new
             omega = min(1.0, 2 * omega)
