@@ -237,6 +237,10 @@ class Config:
                                     min_exclusive=True, max=0.1)
     newton_max_iterations: int = param(30, "", "Newton iteration limit per solve", min=1,
                                        max=1000)
+    symmetry: bool = param(True, "", "full3d: model the half z <= depth/2 with the "
+                           "mid-plane as a plane of symmetry (actuator, clamp, inlet, gravity "
+                           "and pressure are mirror-symmetric about it); false meshes the "
+                           "whole depth")
     vtk: bool = param(False, "", "write fields to VTK (.vtu + .pvd) in the output directory")
     vtk_every: int = param(1, "", "write VTK every n-th time step", min=1)
 
@@ -512,17 +516,23 @@ def geometry_3d(config: Config, with_air: bool):
         parts.append(Box(Pnt(a0, b0, zc - 0.5 * CHANNEL), Pnt(a1, b1, zc + 0.5 * CHANNEL)))
     b1 = g.cavity(0)[3]
     parts.append(Cylinder(Pnt(g.inlet_x, b1, zc), Y, r, g.y_top - b1))
+    if config.symmetry:  # the half z <= zc
+        half = Box(Pnt(-L, -L, -D), Pnt(2 * L, 2 * L, zc))
+        lower, top = lower * half, top * half
+        parts = [p * half for p in parts]
     shape = _glue_with_air(config, lower, top, parts, with_air, 3)
     name_boundaries_3d(config, shape)
     return shape
 
 
 def name_boundaries_3d(config: Config, shape) -> None:
-    """Name every face as :func:`name_boundaries_2d` names the 2D edges."""
+    """Name every face as :func:`name_boundaries_2d` names the 2D edges; with
+    ``symmetry`` the faces in the mid-plane are ``symmetry``."""
     g = layout(config)
     r = 0.5 * INLET_D
     D, zc = g.depth, 0.5 * g.depth
     tol = TOL
+    z_tube = zc if config.symmetry else zc + r  # the tube's far side
     cav = [g.cavity(i) for i in range(g.n)]
     chan = [g.channel(i) for i in range(g.n - 1)]
 
@@ -538,14 +548,16 @@ def name_boundaries_3d(config: Config, shape) -> None:
         boxes = [(a0, a1, b0, b1, SIDE_WALL, D - SIDE_WALL) for a0, a1, b0, b1 in cav]
         boxes += [(a0, a1, b0, b1, zc - 0.5 * CHANNEL, zc + 0.5 * CHANNEL)
                   for a0, a1, b0, b1 in chan]
-        tube_in = (g.inlet_x - r, g.inlet_x + r, cav[0][3], g.y_top, zc - r, zc + r)
+        tube_in = (g.inlet_x - r, g.inlet_x + r, cav[0][3], g.y_top, zc - r, z_tube)
         on = [k for k, b in enumerate(boxes + [tube_in])  # the whole face in the part's box
               if in_box((x0, y0, z0), *b) and in_box((x1, y1, z1), *b)]
         inner = [k for k, b in enumerate(boxes + [tube_in]) if in_box(p, *b, strict=True)]
         flat_x, flat_y = _close(x0, x1), _close(y0, y1)
         tube_side = not flat_y and all(_close(a, b) for a, b in zip(
             (x0, x1, y0, y1, z0, z1), tube_in, strict=True))  # its centre is on the axis
-        if tube_side:
+        if config.symmetry and _close(z0, z1) and _close(c.z, zc):
+            name = "symmetry"
+        elif tube_side:
             name = "inlet_wall"
         elif len(on) > 1 or inner:
             name = "air_internal"
@@ -701,13 +713,15 @@ def build_problem(config: Config, mesh, steady: bool = False, air_as_solid: bool
     solid = SolidModel(materials, body_force=body, pressure=pressure,
                        membranes={"paper": paper()}, contact=contact, ties=ties)
     fluid = None
+    symmetry = {"symmetry": 2} if dim == 3 and config.symmetry else None
     if config.model == "fsi" and not air_as_solid:
         fluid = FluidModel(rho=RHO_AIR, nu=MU_AIR / RHO_AIR, region="air",
                            smagorinsky=config.smagorinsky)
         bcs = BoundaryConditions(velocity_dirichlet="clamp", displacement_dirichlet="clamp",
-                                 backflow="inlet")
+                                 backflow="inlet", symmetry=symmetry)
     else:
-        bcs = BoundaryConditions(velocity_dirichlet="clamp", displacement_dirichlet="clamp")
+        bcs = BoundaryConditions(velocity_dirichlet="clamp", displacement_dirichlet="clamp",
+                                 symmetry=symmetry)
     newton = NewtonSettings(rtol=config.newton_rtol, step_rtol=config.newton_step_rtol,
                             max_iterations=config.newton_max_iterations)
     return MonolithicProblem(mesh, order=config.order, fluid=fluid, solid=solid, bcs=bcs,

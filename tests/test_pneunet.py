@@ -94,8 +94,40 @@ def test_full3d_mesh_names_every_wall():
     mesh = pn.make_mesh(cfg)
     names = set(mesh.GetBoundaries())
     assert {"chamber1", "chamber2", "channel", "inlet", "inlet_wall", "clamp", "paper",
-            "gap1a", "gap1b"} <= names
+            "gap1a", "gap1b", "symmetry"} <= names
     assert set(mesh.GetMaterials()) == {"silicone", "air"}
+
+
+def test_full3d_symmetry_plane_halves_the_actuator():
+    """The default 3D mesh is the half z <= depth/2: every volume and wall area is half
+    the whole actuator's, and on the mid-plane the displacement's z-component is fixed
+    while its in-plane components are free."""
+    import numpy as np
+    from ngsolve import CoefficientFunction, GridFunction, Integrate
+
+    from models import pneunet as pn
+
+    scene = get_scene("pneunet")
+    base = {"variant": "full3d", "chambers": 2, "h": 0.003, "h_air": 0.003}
+    half = pn.make_mesh(scene.make_config(base))
+    whole = pn.make_mesh(scene.make_config({**base, "symmetry": False}))
+    assert "symmetry" not in set(whole.GetBoundaries())
+    for name in ("air", "silicone"):
+        a, b = (Integrate(1.0, m, definedon=m.Materials(name)) for m in (half, whole))
+        assert a == pytest.approx(0.5 * b, rel=1e-6), name
+    for name in ("chamber1", "chamber2", "inlet", "clamp"):  # the inlet disk: curved cells
+        a, b = (Integrate(1.0, m, definedon=m.Boundaries(name)) for m in (half, whole))
+        assert a == pytest.approx(0.5 * b, rel=1e-4), name
+    problem = pn.build_problem(scene.make_config(base), half)
+    D = problem.X.components[problem.fields.index("d")]
+    d = GridFunction(D)
+    d.Set(CoefficientFunction((1.0, 1.0, 1.0)))
+    d.vec.FV().NumPy()[:] *= np.array(list(D.FreeDofs()), dtype=float)  # the free part
+    plane = half.Boundaries("symmetry")
+    assert Integrate(d[2] ** 2, half, definedon=plane) == pytest.approx(0.0, abs=1e-20)
+    area = Integrate(1.0, half, definedon=plane)
+    assert Integrate(d[0] ** 2, half, definedon=plane) > 0.5 * area
+    assert Integrate(d[1] ** 2, half, definedon=plane) > 0.5 * area
 
 
 @pytest.mark.slow

@@ -94,6 +94,12 @@ class BoundaryConditions:
         directional do-nothing stabilisation
         (:func:`workbench.fluid.backflow_stabilisation`) against the energy
         an inflow carries in through them.
+    symmetry:
+        Boundary regex to the axis (0, 1, 2 for x, y, z) of its normal: a plane
+        of mirror symmetry of geometry and loads.  The velocity's and the
+        displacement's normal components vanish there, the tangential ones
+        and the pressure are free (no shear traction): half the body models
+        the whole of a symmetric problem.
     """
 
     velocity_dirichlet: str = ""
@@ -102,6 +108,7 @@ class BoundaryConditions:
     forces: Mapping[str, str] | None = None
     pressure: Mapping[str, Callable[[Parameter], CoefficientFunction]] | None = None
     backflow: str = ""
+    symmetry: Mapping[str, int] | None = None
 
 
 #: Element types of volume and boundary integrals, by the mesh dimension.
@@ -292,8 +299,12 @@ class MonolithicProblem:
     def _build_spaces(self) -> None:
         mesh, k, bcs = self.mesh, self.order, self.bcs
         spaces, self.fields = [], []
+        normal = {}  # component-wise Dirichlet (dirichletx, ...) on the symmetry planes
+        for regex, axis in (bcs.symmetry or {}).items():
+            key = "dirichlet" + "xyz"[axis]
+            normal[key] = f"{normal[key]}|{regex}" if key in normal else regex
         if self.has_v:
-            V = VectorH1(mesh, order=k, dirichlet=bcs.velocity_dirichlet)
+            V = VectorH1(mesh, order=k, dirichlet=bcs.velocity_dirichlet, **normal)
             self.bubble_cells = (corner_cells(mesh, self.fluid.region)
                                  if self.fluid is not None and self.dim == 3 and k < 4 else [])
             for nr in self.bubble_cells:
@@ -310,7 +321,8 @@ class MonolithicProblem:
             spaces.append(Q)
             self.fields.append("p")
         if self.has_d:
-            spaces.append(VectorH1(mesh, order=k, dirichlet=bcs.displacement_dirichlet))
+            spaces.append(VectorH1(mesh, order=k, dirichlet=bcs.displacement_dirichlet,
+                                   **normal))
             self.fields.append("d")
         self.X = FESpace(spaces)
 
