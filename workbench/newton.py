@@ -288,8 +288,8 @@ class Newton:
         if pattern:
             self._factorization = self._pattern = None
 
-    def solve(self, *, time: float = 0.0, step: int = 0, rtol: float | None = None
-              ) -> NewtonStats:
+    def solve(self, *, time: float = 0.0, step: int = 0, rtol: float | None = None,
+              restart: bool = True) -> NewtonStats:
         """Iterate to convergence; raise :class:`NewtonDivergence` if it fails.
 
         ``rtol`` overrides the settings' relative tolerance for this solve.
@@ -298,7 +298,10 @@ class Newton:
         one is accepted either: seen on the fish's stiff laminate) is
         restarted once from its start with a fresh Jacobian at every
         iteration; the failure is raised only if that fails too, with both
-        residual histories.
+        residual histories.  ``restart=False`` raises at once: for callers
+        with a cheaper remedy of their own (a load continuation halves the
+        increment instead; a restart of a 3D gravity step costs up to
+        ``max_iterations`` factorisations).
         """
         s = self.settings
         stats = NewtonStats()
@@ -318,7 +321,7 @@ class Newton:
         try:
             self._iterate(stats, res, target, True, time, step)
         except NewtonDivergence as err:
-            if not self._kept_used or not math.isfinite(stats.residuals[-1]):
+            if not restart or not self._kept_used or not math.isfinite(stats.residuals[-1]):
                 raise
             self.x.vec.data = start
             self.residual_norm()

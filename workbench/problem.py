@@ -719,12 +719,13 @@ class MonolithicProblem:
             self.contact.update(self.component("d"))
             self.newton.invalidate(pattern=True)  # new pairs: a new Jacobian, maybe a new pattern
 
-    def solve_current(self, step: int = 0):
+    def solve_current(self, step: int = 0, restart: bool = True):
         """Newton solve at the current time level; returns :class:`NewtonStats`.
 
         Time steps after the first (``step >= 2``, extrapolated start) use the
-        Newton settings' ``step_rtol``.
+        Newton settings' ``step_rtol``; ``restart`` as in
+        :meth:`~workbench.newton.Newton.solve`.
         """
         settings = self.newton.settings
         rtol = settings.step_rtol if step >= 2 and self._extrapolating else None
-        return self.newton.solve(time=self.time.Get(), step=step, rtol=rtol)
+        return self.newton.solve(time=self.time.Get(), step=step, rtol=rtol, restart=restart)

@@ -75,8 +75,8 @@ def solve_steady(problem, log: SolveLog, max_splits: int = 4, grow: bool = False
         problem.set_dirichlet()
         problem.update_state_loads()
         problem.b.Assemble()
-        try:
-            stats = problem.solve_current()
+        try:  # no Newton restart: a smaller increment is the cheaper remedy
+            stats = problem.solve_current(restart=inc <= 0.5**max_splits)
         except NewtonDivergence:
             if inc <= 0.5**max_splits:
                 raise
@@ -157,8 +157,10 @@ class TimeLoop:
         saved = problem.save_state() if depth < self.max_halvings else None
         try:
             problem.begin_step(t + dt, dt, theta_for(self.scheme, dt, self.shift))
-            # halves count as later steps: an extrapolated half uses the step tolerance
-            self.log.add(problem.solve_current(step if depth == 0 else max(step, 2)))
+            # halves count as later steps: an extrapolated half uses the step tolerance;
+            # a Newton restart only where no halving is left (halving is the cheaper remedy)
+            self.log.add(problem.solve_current(step if depth == 0 else max(step, 2),
+                                               restart=saved is None))
         except NewtonDivergence:
             if saved is None:
                 raise
