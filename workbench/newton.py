@@ -139,6 +139,7 @@ class Newton:
         self._du = vec.CreateVector()
         self._du_bar = vec.CreateVector()
         self._x0 = vec.CreateVector()
+        self._start = vec.CreateVector()  # a solve's start, for its restart
         self._tmp = vec.CreateVector()
         self._scaled = vec.CreateVector()
         self._row_scale = None  # D, one entry per row (1 for empty rows)
@@ -316,7 +317,7 @@ class Newton:
         if not s.reuse:
             self._iterate(stats, res, target, False, time, step)
             return stats
-        start = self.x.vec.CreateVector()
+        start = self._start
         start.data = self.x.vec
         try:
             self._iterate(stats, res, target, True, time, step)
