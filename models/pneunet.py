@@ -713,15 +713,12 @@ def build_problem(config: Config, mesh, steady: bool = False, air_as_solid: bool
     solid = SolidModel(materials, body_force=body, pressure=pressure,
                        membranes={"paper": paper()}, contact=contact, ties=ties)
     fluid = None
-    symmetry = {"symmetry": 2} if dim == 3 and config.symmetry else None
     if config.model == "fsi" and not air_as_solid:
         fluid = FluidModel(rho=RHO_AIR, nu=MU_AIR / RHO_AIR, region="air",
                            smagorinsky=config.smagorinsky)
-        bcs = BoundaryConditions(velocity_dirichlet="clamp", displacement_dirichlet="clamp",
-                                 backflow="inlet", symmetry=symmetry)
-    else:
-        bcs = BoundaryConditions(velocity_dirichlet="clamp", displacement_dirichlet="clamp",
-                                 symmetry=symmetry)
+    bcs = BoundaryConditions(velocity_dirichlet="clamp", displacement_dirichlet="clamp",
+                             backflow="inlet" if fluid is not None else "",
+                             symmetry={"symmetry": 2} if dim == 3 and config.symmetry else None)
     newton = NewtonSettings(rtol=config.newton_rtol, step_rtol=config.newton_step_rtol,
                             max_iterations=config.newton_max_iterations)
     return MonolithicProblem(mesh, order=config.order, fluid=fluid, solid=solid, bcs=bcs,

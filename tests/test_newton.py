@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 from netgen.geom2d import unit_square
-from ngsolve import H1, BilinearForm, GridFunction, LinearForm, Mesh, dx, grad
+from ngsolve import H1, BilinearForm, GridFunction, LinearForm, Mesh, Parameter, dx, grad
 
 from workbench.errors import NewtonDivergence
 from workbench.newton import Newton, NewtonSettings
@@ -190,8 +190,6 @@ def _load_path(refresh_cost, clock=None, monkeypatch=None):
     mesh = Mesh(unit_square.GenerateMesh(maxh=0.1))
     V = H1(mesh, order=2, dirichlet=".*")
     u, v = V.TnT()
-    from ngsolve import Parameter
-
     load = Parameter(0.0)
     a = BilinearForm(V)
     a += (grad(u) * grad(v) + 200 * u**3 * v - load * v) * dx

@@ -84,6 +84,11 @@ class NumericalError(WorkbenchError):
         self.result = None
         super().__init__(self.describe())
 
+    def amend(self, text: str) -> None:
+        """Append ``text`` to the message (and to the exception's printed form)."""
+        self.message += text
+        self.args = (self.describe(),)
+
     def describe(self) -> str:
         hist = ", ".join(f"{r:.3e}" for r in self.residuals[-8:])
         return (f"{self.reason}: {self.message} (t = {self.time:.6g} s, step {self.step}"

@@ -243,7 +243,7 @@ class Newton:
         iterations than the solve has left is refreshed whatever the cost.
         """
         s = self.settings
-        if not s.reuse or contraction >= 1.0:
+        if contraction >= 1.0:
             return True
         cost = s.refresh_cost if s.refresh_cost is not None else self.measured_refresh_cost
         if s.refresh == "rate" or cost is None:
@@ -332,9 +332,8 @@ class Newton:
                 self._iterate(retry, res, target, False, time, step)
             except NewtonDivergence as again:
                 again.details["residuals_with_kept_jacobians"] = first
-                again.message += (f"; also with a fresh Jacobian at every iteration (first "
-                                  f"attempt: {err.message})")
-                again.args = (again.describe(),)
+                again.amend(f"; also with a fresh Jacobian at every iteration (first "
+                            f"attempt: {err.message})")
                 raise
             stats.iterations += retry.iterations
             stats.factorizations += retry.factorizations

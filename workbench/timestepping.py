@@ -75,10 +75,11 @@ def solve_steady(problem, log: SolveLog, max_splits: int = 4, grow: bool = False
         problem.set_dirichlet()
         problem.update_state_loads()
         problem.b.Assemble()
-        try:  # no Newton restart: a smaller increment is the cheaper remedy
-            stats = problem.solve_current(restart=inc <= 0.5**max_splits)
+        smallest = inc <= 0.5**max_splits
+        try:  # a Newton restart only for the smallest increment: halving is the cheaper remedy
+            stats = problem.solve_current(restart=smallest)
         except NewtonDivergence:
-            if inc <= 0.5**max_splits:
+            if smallest:
                 raise
             splits += 1
             log.load_splits = splits
@@ -189,7 +190,6 @@ def _note_collapsing_mesh(err, recent) -> None:
     falling = all(values[i + 1] < values[i] for i in range(len(values) - 1))
     if len(values) >= 3 and values[-1] < 0.5 and falling:
         where = ", ".join(f"{c:.4g}" for c in recent[-1][1])
-        err.message += (f"; the mesh map is collapsing: det F min fell to {values[-1]:.3g} "
-                        f"at reference ({where}) over the last {len(values)} steps "
-                        "(a stiffer mesh extension or a finer mesh there may help)")
-        err.args = (err.describe(),)
+        err.amend(f"; the mesh map is collapsing: det F min fell to {values[-1]:.3g} "
+                  f"at reference ({where}) over the last {len(values)} steps "
+                  "(a stiffer mesh extension or a finer mesh there may help)")
