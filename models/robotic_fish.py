@@ -534,7 +534,7 @@ def run(config: Config, progress=None, out_dir=None):
         d = tip(problem.component("d"))
         va, vb = voltages(config, t)
         row = {"time": t, "voltage_a": va, "voltage_b": vb, "tail_z": d[lateral],
-               "tail_x": d[0]}
+               "tail_x": d[0], "kinetic_energy": problem.kinetic_energy() * scale}
         forces = problem.forces()
         if "fish" in forces:
             f = forces["fish"] * scale

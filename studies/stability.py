@@ -7,14 +7,26 @@
 Each case runs one scene with extreme parameters and is classified:
 
 * ``converged`` -- the run succeeded (Newton iterations per step, smallest
-  mesh Jacobian, and where it applies the energy growth are reported);
+  mesh Jacobian, and where it applies the energy against a resolved run are
+  reported);
 * ``adapted``   -- it succeeded after the solver adapted (load continuation);
 * ``rejected``  -- refused up front with a clear message (no solve started);
 * ``failed``    -- stopped with a typed numerical error (reason, time, step,
   last residuals); the partial result is kept.
 
 A run never counts as converged when its quantities are not finite or the
-mesh map folded: those are checks of the catalogue itself.  Writes
+mesh map folded: those are checks of the catalogue itself.
+
+Energy growth.  A case with an ``energy_reference`` (large and tiny time
+steps, the lightest solid) is measured against a case of the same physics at
+a resolved time step: ``energy_ratio`` is the time-mean kinetic energy over
+the second half of the interval both runs cover, over the reference's mean
+there.  Above 1 the case put energy into the motion that the resolved run
+does not have (a growing instability, or too little numerical damping); below
+1 it damped motion away.  A mean, not a maximum: sampled a quarter period
+apart, the maximum of an oscillation's energy is missed, its mean is not.
+``energy_growth`` (largest energy over the largest in the first tenth of the
+run) is kept for every watched case; in ramped runs it measures the load.  Writes
 ``stability.csv``, ``stability.json`` and (per case) the result HDF5 files
 into --out.
 """
@@ -31,6 +43,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 
 @dataclass(frozen=True)
 class Case:
@@ -42,6 +56,7 @@ class Case:
     what: str
     compare_with: str | None = None  # name of a case this one is measured against
     watch_energy: bool = False
+    energy_reference: str | None = None  # the same physics at a resolved time step
     tags: tuple[str, ...] = field(default_factory=tuple)
 
 
@@ -52,15 +67,28 @@ def turek_hron_cases() -> list[Case]:
     for rho in (1000, 500, 100, 50, 10):
         cases.append(Case(f"added_mass_rho{rho}", "turek_hron", {**fsi3, "rho_s": rho},
                           f"FSI3 with solid density {rho} kg/m^3 (density ratio {rho / 1000:g})",
-                          watch_energy=True))
+                          watch_energy=True,
+                          energy_reference="added_mass_rho10_dt_half" if rho == 10 else None))
+    cases.append(Case("added_mass_rho10_dt_half", "turek_hron",
+                      {**fsi3, "rho_s": 10, "dt": 0.001},
+                      "the lightest solid at half the time step (its energy reference)",
+                      watch_energy=True))
     for scheme in ("implicit_euler", "crank_nicolson", "shifted_crank_nicolson"):
         cases.append(Case(f"dt_large_{scheme}", "turek_hron",
                           {**fsi3, "dt": 0.05, "end_time": 1.0, "time_scheme": scheme},
                           f"FSI3, dt = 0.05 s (about a quarter of the flag's period), {scheme}",
-                          watch_energy=True))
+                          watch_energy=True, energy_reference="dt_reference"))
         cases.append(Case(f"dt_tiny_{scheme}", "turek_hron",
                           {**fsi3, "dt": 1e-6, "end_time": 1e-5, "time_scheme": scheme},
-                          f"FSI3, dt = 1e-6 s, ten steps, {scheme}", watch_energy=True))
+                          f"FSI3, dt = 1e-6 s, ten steps, {scheme}", watch_energy=True,
+                          energy_reference="dt_tiny_reference"))
+    cases.append(Case("dt_reference", "turek_hron", {**fsi3, "end_time": 1.0},
+                      "FSI3 to 1 s at dt = 2 ms (the large steps' energy reference)",
+                      watch_energy=True))
+    cases.append(Case("dt_tiny_reference", "turek_hron",
+                      {**fsi3, "dt": 1e-7, "end_time": 1e-5},
+                      "FSI3, dt = 1e-7 s, a hundred steps (the tiny steps' energy reference)",
+                      watch_energy=True))
     for k in (2, 4):
         for nu in (0.49, 0.499, 0.4999):
             cases.append(Case(f"incompressible_nu{nu}_k{k}", "turek_hron",
@@ -73,6 +101,13 @@ def turek_hron_cases() -> list[Case]:
                            "ramp_time": 0.5, "end_time": 2.0, "dt": 0.005},
                           f"FSI2 flow on a flag of shear modulus {mu:g} Pa: it bends until "
                           "the mesh extension cannot follow", watch_energy=True))
+    cases.append(Case("large_deformation_mu5e4_harmonic", "turek_hron",
+                      {"case": "FSI2", "order": 2, "mu_s": 5e4, "rho_s": 1000,
+                       "ramp_time": 0.5, "end_time": 3.0, "dt": 0.005,
+                       "extension": "harmonic"},
+                      "the 5e4 Pa flag with the plain harmonic mesh extension (no "
+                      "stiffening of small cells): driven until the mesh map folds",
+                      watch_energy=True))
     cases.append(Case("large_deformation_steady_mu500", "turek_hron",
                       {"case": "FSI1", "order": 2, "mu_s": 500.0, "U": 1.0},
                       "steady FSI1 geometry, U = 1 m/s, flag shear modulus 500 Pa"))
@@ -127,7 +162,11 @@ def robotic_fish_cases() -> list[Case]:
                           {**vac, "frequency": 10.0, "steps_per_cycle": 4, "cycles": 4.0,
                            "time_scheme": scheme},
                           f"the fish in vacuum at 10 Hz, dt = period / 4, {scheme}",
-                          watch_energy=True))
+                          watch_energy=True, energy_reference="fish_vacuum_f10_resolved"))
+    cases.append(Case("fish_vacuum_f10_resolved", "robotic_fish",
+                      {**vac, "frequency": 10.0, "cycles": 4.0},
+                      "the fish in vacuum at 10 Hz, 80 steps per period (the period / 4 "
+                      "steps' energy reference)", watch_energy=True))
     cases.append(Case("rejected_fish_overvoltage", "robotic_fish", {"voltage_max": 2000.0},
                       "a drive voltage above the MFC's +1500 V rating"))
     return cases
@@ -188,6 +227,26 @@ def energy_growth(series: dict) -> float | None:
     return float(max(e) / max(max(e[: max(2, len(e) // 10)]), 1e-300))
 
 
+def energy_ratio(series: dict, reference: dict) -> float | None:
+    """Time-mean kinetic energy over the second half of the interval both series cover,
+    over the reference's mean there (trapezoidal means; None without energies)."""
+    means = []
+    try:
+        end = min(series["time"][-1], reference["time"][-1])
+    except (KeyError, IndexError):
+        return None
+    for s in (series, reference):
+        t, e = np.asarray(s["time"]), np.asarray(s.get("kinetic_energy", []))
+        if len(e) != len(t):
+            return None
+        keep = (t >= 0.5 * end) & (t <= end + 1e-12)
+        if keep.sum() < 2:
+            return None
+        t, e = t[keep], e[keep]
+        means.append(0.5 * np.sum((e[1:] + e[:-1]) * np.diff(t)) / (t[-1] - t[0]))
+    return float(means[0] / means[1]) if means[1] > 0 else None
+
+
 def run_case(case: Case, out: Path) -> dict[str, Any]:
     """Run one case and classify the outcome."""
     from models import get_scene
@@ -215,6 +274,8 @@ def run_case(case: Case, out: Path) -> dict[str, Any]:
                    det_F_min=meta.get("det_F_min"), quantities=res.quantities)
         if case.watch_energy:
             row["energy_growth"] = energy_growth(res.series)
+            row["_series"] = {k: np.asarray(res.series[k]) for k in ("time", "kinetic_energy")
+                              if k in res.series}
     if err is not None:
         row.update(outcome="failed", reason=err.reason, detail=err.message, time=err.time,
                    step=err.step, residuals=err.residuals[-6:])
@@ -247,6 +308,18 @@ def _compare(rows: list[dict]) -> None:
         r["relative_difference"] = diffs
 
 
+def _energy_against_references(rows: list[dict]) -> None:
+    """``energy_ratio`` of every case whose energy reference ran (see the module doc)."""
+    by = {r["case"]: r for r in rows}
+    for case in catalogue():
+        r, ref = by.get(case.name), by.get(case.energy_reference or "")
+        if r and ref and "_series" in r and "_series" in ref:
+            r["energy_ratio"] = energy_ratio(r["_series"], ref["_series"])
+            r["energy_against"] = case.energy_reference
+    for r in rows:
+        r.pop("_series", None)
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m studies.stability", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -275,11 +348,13 @@ def main(argv=None) -> int:
         print(f"{c.name:<36} {row['outcome']:<10} {row.get('wall_time_s', 0):7.1f} s  "
               f"{row.get('reason', '')} {row.get('detail', '')[:90]}", file=sys.stderr)
     _compare(rows)
+    _energy_against_references(rows)
     total = time.perf_counter() - t0
     (out / "stability.json").write_text(json.dumps({"rows": rows, "wall_time_s": total},
                                                    indent=1, default=str))
     cols = ["case", "outcome", "wall_time_s", "ndof", "steps", "newton_per_step", "det_F_min",
-            "energy_growth", "reason", "time", "step", "against", "detail"]
+            "energy_growth", "energy_ratio", "energy_against", "reason", "time", "step",
+            "against", "detail"]
     with open(out / "stability.csv", "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(cols + ["relative_difference"])
@@ -296,7 +371,7 @@ def _f(v, spec):
 
 def print_table(rows: list[dict], file=sys.stdout) -> None:
     print(f"{'case':<36} {'outcome':<10} {'wall s':>7} {'newton/st':>9} {'detF min':>8} "
-          f"{'E growth':>8}  reason / detail", file=file)
+          f"{'E growth':>8} {'E/resolv':>8}  reason / detail", file=file)
     for r in rows:
         extra = r.get("reason", "") or ""
         if r.get("relative_difference"):
@@ -308,7 +383,8 @@ def print_table(rows: list[dict], file=sys.stdout) -> None:
             extra += f" (t = {r['time']:.4g} s, step {r['step']})"
         print(f"{r['case']:<36} {r['outcome']:<10} {_f(r.get('wall_time_s'), '7.1f')} "
               f"{_f(r.get('newton_per_step'), '9.2f')} {_f(r.get('det_F_min'), '8.3f')} "
-              f"{_f(r.get('energy_growth'), '8.2f')}  {extra}", file=file)
+              f"{_f(r.get('energy_growth'), '8.2f')} {_f(r.get('energy_ratio'), '8.3f')}  "
+              f"{extra}", file=file)
 
 
 if __name__ == "__main__":

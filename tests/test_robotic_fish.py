@@ -34,7 +34,8 @@ def test_tail_beats_at_the_drive_frequency_and_thrust_points_forward(coarse_fsi)
     assert q["depth_2d"] == pytest.approx(rf.planform_area(config) / config.length)
     assert q["thrust_mean_per_depth"] * q["depth_2d"] == pytest.approx(q["thrust_mean"])
     s = res.series
-    assert set(s) >= {"time", "tail_z", "thrust", "voltage_a", "voltage_b"}
+    assert set(s) >= {"time", "tail_z", "thrust", "voltage_a", "voltage_b", "kinetic_energy"}
+    assert np.all(s["kinetic_energy"] >= 0) and s["kinetic_energy"].max() > 0
     assert np.all(s["voltage_a"] <= config.voltage_max + 1e-9)
     assert np.all(s["voltage_b"] >= config.voltage_min - 1e-9)
 

@@ -44,3 +44,19 @@ def test_newton_failure_reports_a_collapsing_mesh_map():
     steady = NewtonDivergence("no acceptable step", time=1.0, step=9)
     _note_collapsing_mesh(steady, [(j, where) for j in (0.9, 0.91, 0.9)])
     assert "collapsing" not in str(steady) and "mesh_det_F_recent" in steady.details
+
+
+def test_energy_ratio_is_one_for_a_resolved_oscillation_sampled_coarsely():
+    import numpy as np
+
+    from studies.stability import energy_ratio
+
+    def series(steps_per_period, growth=0.0):
+        t = np.linspace(0.0, 4.0, 4 * steps_per_period + 1)
+        return {"time": t, "kinetic_energy": np.exp(growth * t) * np.sin(2 * np.pi * t) ** 2}
+
+    fine = series(80)
+    assert abs(energy_ratio(series(4), fine) - 1.0) < 1e-9  # the maximum would read 0 or 1
+    assert energy_ratio(series(4, growth=0.5), fine) > 2.0  # energy put in by the scheme
+    assert energy_ratio(series(80, growth=-0.5), fine) < 0.5  # damped away
+    assert energy_ratio({"time": fine["time"]}, fine) is None  # no energies recorded
