@@ -316,8 +316,43 @@ def _energy_against_references(rows: list[dict]) -> None:
         if r and ref and "_series" in r and "_series" in ref:
             r["energy_ratio"] = energy_ratio(r["_series"], ref["_series"])
             r["energy_against"] = case.energy_reference
-    for r in rows:
-        r.pop("_series", None)
+
+
+def plot_energy(rows: list[dict], path: Path) -> bool:
+    """Kinetic energy against time of each case with an energy reference, one panel per
+    reference (drawn black); False when no reference ran."""
+    by = {r["case"]: r for r in rows}
+    groups: dict[str, list[str]] = {}
+    for case in catalogue():
+        if case.energy_reference in by and case.name in by:
+            groups.setdefault(case.energy_reference, []).append(case.name)
+    groups = {ref: names for ref, names in groups.items() if "_series" in by[ref]}
+    if not groups:
+        return False
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(len(groups), 1, figsize=(7, 3.2 * len(groups)), squeeze=False)
+    for ax, (ref, names) in zip(axes[:, 0], groups.items(), strict=True):
+        for name in [ref, *names]:
+            s = by[name].get("_series", {})
+            if "kinetic_energy" not in s:
+                continue
+            ratio = by[name].get("energy_ratio")
+            label = name + (f" ({ratio:.3g})" if ratio is not None else "")
+            style = {"color": "black", "lw": 2.0} if name == ref else {"marker": ".", "ms": 3}
+            ax.plot(s["time"], s["kinetic_energy"], label=label, **style)
+        ax.set_xlabel("time (s)")
+        ax.set_ylabel("kinetic energy (J)")
+        ax.set_title(f"against {ref} (energy ratio in brackets)", fontsize=9)
+        ax.legend(fontsize=7)
+        ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return True
 
 
 def main(argv=None) -> int:
@@ -349,6 +384,10 @@ def main(argv=None) -> int:
               f"{row.get('reason', '')} {row.get('detail', '')[:90]}", file=sys.stderr)
     _compare(rows)
     _energy_against_references(rows)
+    if plot_energy(rows, out / "stability_energy.png"):
+        print(f"written {out}/stability_energy.png", file=sys.stderr)
+    for r in rows:
+        r.pop("_series", None)
     total = time.perf_counter() - t0
     (out / "stability.json").write_text(json.dumps({"rows": rows, "wall_time_s": total},
                                                    indent=1, default=str))

@@ -60,3 +60,17 @@ def test_energy_ratio_is_one_for_a_resolved_oscillation_sampled_coarsely():
     assert energy_ratio(series(4, growth=0.5), fine) > 2.0  # energy put in by the scheme
     assert energy_ratio(series(80, growth=-0.5), fine) < 0.5  # damped away
     assert energy_ratio({"time": fine["time"]}, fine) is None  # no energies recorded
+
+
+def test_energy_plot_draws_each_case_against_its_reference(tmp_path):
+    import numpy as np
+
+    from studies.stability import _energy_against_references, plot_energy
+
+    t = np.linspace(0.0, 1.0, 21)
+    rows = [{"case": name, "_series": {"time": t, "kinetic_energy": (1 + g * t) * t}}
+            for name, g in (("dt_reference", 0.0), ("dt_large_implicit_euler", -0.5))]
+    _energy_against_references(rows)
+    assert rows[1]["energy_against"] == "dt_reference" and rows[1]["energy_ratio"] < 1
+    assert plot_energy(rows, tmp_path / "e.png") and (tmp_path / "e.png").stat().st_size > 0
+    assert not plot_energy([{"case": "dt_reference"}], tmp_path / "none.png")
