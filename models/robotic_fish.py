@@ -295,7 +295,7 @@ def make_mesh_2d(c: Config):
 
 
 def _mesh_in_tank(c: Config, solid, tank, far_h: float, dim: int):
-    """Mesh the fish (in the tank unless ``c.fluid`` is false), curved to ``c.order``."""
+    """Mesh the fish (in the 2D tank unless ``c.fluid`` is false), curved to ``c.order``."""
     from netgen.meshing import MeshingParameters
     from netgen.occ import Glue, OCCGeometry
     from ngsolve import Mesh
@@ -303,7 +303,7 @@ def _mesh_in_tank(c: Config, solid, tank, far_h: float, dim: int):
     shape = solid
     if c.fluid:
         fluid = tank - solid
-        (fluid.faces if dim == 2 else fluid.solids).name = "fluid"
+        fluid.faces.name = "fluid"
         shape = Glue([fluid, solid])
     mp = MeshingParameters(maxh=far_h, grading=0.3)
     mesh = Mesh(OCCGeometry(shape, dim=dim).GenerateMesh(mp))
@@ -312,32 +312,39 @@ def _mesh_in_tank(c: Config, solid, tank, far_h: float, dim: int):
 
 
 def _planform_face(c: Config, x_from: float, x_to: float, y_clip: float | None = None):
-    """The planform polygon (x, y) between x_from and x_to from the head, in z = 0."""
-    from netgen.occ import Face, Pnt, Segment, Wire
+    """The planform polygon (x, y) between x_from and x_to from the head, in z = 0 (one
+    vertex per corner, shared by its two edges)."""
+    from netgen.occ import MoveTo
 
     x0 = head_x(c)
     xs = [x_from] + [s for s in (c.peduncle_x,) if x_from < s < x_to] + [x_to]
+    if y_clip is not None:  # where the outline crosses the clip: a corner of the clipped face
+        cross = []
+        for s0, s1 in zip(xs[:-1], xs[1:], strict=True):
+            h0, h1 = float(body_height(c, s0)), float(body_height(c, s1))
+            if (h0 - y_clip) * (h1 - y_clip) < 0:
+                cross.append(s0 + (y_clip - h0) * (s1 - s0) / (h1 - h0))
+        xs = sorted(xs + cross)
     top = []
     for s in xs:
         h = float(body_height(c, s)) / 2
         if y_clip is not None:
             h = min(h, y_clip / 2)
         top.append((x0 + s, h))
-    pts = top + [(xp, -yp) for xp, yp in reversed(top)]
-    segs = [Segment(Pnt(*pts[i], 0.0), Pnt(*pts[(i + 1) % len(pts)], 0.0))
-            for i in range(len(pts))]
-    return Face(Wire(segs))
+    pts = [(xp, -yp) for xp, yp in top] + top[::-1]  # counter-clockwise
+    wp = MoveTo(*pts[0])
+    for p in pts[1:]:
+        wp = wp.LineTo(*p)
+    return wp.Close().Face()
 
 
-def make_mesh_3d(c: Config, prisms: bool | None = None):
-    """3D mesh: the layers as thin solids meshed with one prism layer each (Netgen's
-    close-surface identification), the tank with tetrahedra; names as in 2D, the
-    opening is the tank's top (y max)."""
+def make_mesh_3d(c: Config):
+    """3D mesh of the fish alone (in vacuum): the layers as thin solids meshed with one
+    prism layer each (Netgen's close-surface identification); names as in 2D.  In the
+    tank: :func:`make_mesh_3d_layered`."""
     from netgen.meshing import IdentificationType
-    from netgen.occ import Box, Glue, Pnt, Vec, Y, Z
+    from netgen.occ import Glue, Vec, Z
 
-    if prisms is None:  # Netgen cannot close the tet mesh of the tank on the prisms' quads
-        prisms = not c.fluid
     s = 0.5**c.level
     tc, tm = c.t_cfrp, c.t_mfc
     tw = 0.5 * (c.t_weight - tc - 2 * tm)
@@ -347,9 +354,8 @@ def make_mesh_3d(c: Config, prisms: bool | None = None):
         body = face.Move(Vec(0, 0, z0)).Extrude(Vec(0, 0, t))
         body.faces.name = "interface"
         body.solids.name = name
-        if prisms:
-            body.faces.Max(Z).Identify(body.faces.Min(Z), name + "_thin",
-                                       IdentificationType.CLOSESURFACES)
+        body.faces.Max(Z).Identify(body.faces.Min(Z), name + "_thin",
+                                   IdentificationType.CLOSESURFACES)
         parts.append(body)
 
     # the CFRP plate in pieces so that every interface between layers matches face to face
@@ -372,14 +378,164 @@ def make_mesh_3d(c: Config, prisms: bool | None = None):
     hb = (c.body_h or H_BODY_3D) * s
     for f in solid.faces:
         f.maxh = hb
-    tank = Box(Pnt(0, -TANK[1] / 2, -TANK[2] / 2), Pnt(TANK[0], TANK[1] / 2, TANK[2] / 2))
-    tank.faces.name = "wall"
-    tank.faces.Max(Y).name = "opening"
-    return _mesh_in_tank(c, solid, tank, (c.far_h or H_FAR_3D) * s, 3)
+    return _mesh_in_tank(c, solid, None, (c.far_h or H_FAR_3D) * s, 3)
+
+
+#: The 3D tank's fluid layers (:func:`make_mesh_3d_layered`): the first one next to the
+#: fish is body_h / 2 thick, each further one LAYER_GROWTH times the one before, up to far_h.
+LAYER_GROWTH = 2.0
+
+#: Netgen's grading of the 3D section: from the planform's 2.5-3.5 mm rims (where the MFC
+#: is lower than the body) the cells grow fast to far_h, so that the extruded mesh stays
+#: within what a direct solver factorises in seconds.
+SECTION_GRADING = 0.7
+
+#: Material of each of the five fish layers (z from below: steel, mfc_b, cfrp, mfc_a,
+#: steel) in each column of the cross-section (:func:`_cross_section`).
+COLUMNS = {"head": ("steel", "mfc_b", "cfrp", "mfc_a", "steel"),
+           "mfc": ("fluid", "mfc_b", "cfrp", "mfc_a", "fluid"),
+           "head_rim": ("fluid", "fluid", "cfrp", "fluid", "fluid"),
+           "mfc_rim": ("fluid", "fluid", "cfrp", "fluid", "fluid"),
+           "tail": ("fluid", "fluid", "cfrp", "fluid", "fluid"),
+           "fluid": ("fluid",) * 5}
+
+
+def _cross_section(c: Config, hb: float, hf: float):
+    """Triangle mesh of the tank's (x, y) section with the planform's columns as regions:
+    (points (n, 2), counter-clockwise triangles (m, 3), column name per triangle)."""
+    from netgen.meshing import MeshingParameters
+    from netgen.occ import Glue, MoveTo, OCCGeometry
+
+    xw, xm = c.weight_length, c.mfc_length
+    pieces = {"head": _planform_face(c, 0.0, xw, y_clip=c.mfc_height),
+              "head_rim": _planform_face(c, 0.0, xw) - _planform_face(c, 0.0, xw, c.mfc_height),
+              "mfc": _planform_face(c, xw, xm, y_clip=c.mfc_height),
+              "mfc_rim": _planform_face(c, xw, xm) - _planform_face(c, xw, xm, c.mfc_height),
+              "tail": _planform_face(c, xm, c.length)}
+    for name, shape in pieces.items():
+        shape.faces.name = name
+        shape.faces.maxh = hb
+    fish = Glue([shape for shape in pieces.values() if len(shape.faces)])
+    tank = MoveTo(0.0, -TANK[1] / 2).Rectangle(TANK[0], TANK[1]).Face()
+    fluid = tank - fish
+    fluid.faces.name = "fluid"
+    ng = OCCGeometry(Glue([fluid, fish]), dim=2).GenerateMesh(
+        MeshingParameters(maxh=hf, grading=SECTION_GRADING))
+    pts = np.array([p.p[:2] for p in ng.Points()])
+    tris, names = [], []
+    for el in ng.Elements2D():
+        v = [p.nr - 1 for p in el.vertices]
+        a, b, cc = pts[v]
+        if (b[0] - a[0]) * (cc[1] - a[1]) - (b[1] - a[1]) * (cc[0] - a[0]) < 0:
+            v = [v[0], v[2], v[1]]
+        tris.append(v)
+        names.append(ng.GetMaterial(el.index))
+    return pts, np.array(tris), names
+
+
+def _z_levels(c: Config, hb: float, hf: float) -> tuple[list[float], int]:
+    """Layer boundaries across the tank (z) and the index of the fish's lowest one: one
+    element layer per material, graded fluid layers to the walls."""
+    tc, tm = c.t_cfrp, c.t_mfc
+    tw = 0.5 * (c.t_weight - tc - 2 * tm)
+    upper = [tc / 2, tc / 2 + tm, tc / 2 + tm + tw]
+    z, h = upper[-1], hb / 2
+    while z + 1.5 * h < TANK[2] / 2:  # the last layer at least half as thick as the one before
+        z += h
+        upper.append(z)
+        h = min(LAYER_GROWTH * h, hf)
+    upper.append(TANK[2] / 2)
+    lower = [-u for u in reversed(upper)]
+    return lower + upper, len(lower) - 3
+
+
+def make_mesh_3d_layered(c: Config):
+    """3D mesh in the tank: the (x, y) section (:func:`_cross_section`) extruded across
+    the tank into prisms, one prism layer per laminate material and graded fluid layers.
+
+    Netgen cannot close a tetrahedral tank mesh on the quadrilateral faces of the
+    laminate's prisms, and with tetrahedra throughout it grades from the 0.2 mm layer
+    edges into the fluid (430 933 unknowns at the coarsest mesh).  Extruded, every cell
+    is as thin across the tank as its layer and as wide along the body as the section's
+    triangle.  Regions and boundaries as :func:`make_mesh_3d`.
+    """
+    from netgen.meshing import Element2D, Element3D, FaceDescriptor, MeshPoint, Pnt
+    from netgen.meshing import Mesh as NetgenMesh
+    from ngsolve import Mesh
+
+    s = 0.5**c.level
+    hb, hf = (c.body_h or H_BODY_3D) * s, (c.far_h or H_FAR_3D) * s
+    pts, tris, columns = _cross_section(c, hb, hf)
+    zs, fish0 = _z_levels(c, hb, hf)
+    regions = ("fluid", "cfrp", "mfc_a", "mfc_b", "steel")
+    index = {r: i + 1 for i, r in enumerate(regions)}
+
+    def material(t: int, layer: int) -> str:
+        k = layer - fish0
+        return COLUMNS[columns[t]][k] if 0 <= k < 5 else "fluid"
+
+    ng = NetgenMesh(dim=3)
+    ids = [[ng.Add(MeshPoint(Pnt(x, y, z))) for x, y in pts] for z in zs]
+    for r in regions:
+        ng.SetMaterial(index[r], r)
+    for k in range(len(zs) - 1):
+        lo, hi = ids[k], ids[k + 1]
+        for t, (a, b, cc) in enumerate(tris):  # the bottom turns away from the top
+            ng.Add(Element3D(index[material(t, k)], [lo[a], lo[cc], lo[b], hi[a], hi[cc], hi[b]]))
+    descriptors: dict[tuple, int] = {}
+
+    def face(name: str, inside: str, outside: str, vertices) -> None:
+        """A boundary face whose vertices turn (right-handed) out of region ``inside``."""
+        key = (name, inside, outside)
+        if key not in descriptors:
+            descriptors[key] = ng.Add(FaceDescriptor(
+                surfnr=len(descriptors) + 1, domin=index[inside],
+                domout=index.get(outside, 0), bc=len(descriptors) + 1))
+        ng.Add(Element2D(descriptors[key], vertices))
+
+    top = len(zs) - 1
+    for t, (a, b, cc) in enumerate(tris):
+        face("wall", "fluid", "", [ids[0][a], ids[0][cc], ids[0][b]])
+        face("wall", "fluid", "", [ids[top][a], ids[top][b], ids[top][cc]])
+        for k in range(fish0, fish0 + 6):  # between the fish layers and the fluid
+            below, above = material(t, k - 1), material(t, k)
+            if (below == "fluid") != (above == "fluid"):
+                lvl = ids[k]
+                if above == "fluid":
+                    face("interface", below, above, [lvl[a], lvl[b], lvl[cc]])
+                else:
+                    face("interface", above, below, [lvl[a], lvl[cc], lvl[b]])
+    edges: dict[tuple[int, int], list[tuple[int, int, int]]] = {}
+    for t, tri in enumerate(tris):
+        for i in range(3):
+            a, b = int(tri[i]), int(tri[(i + 1) % 3])
+            edges.setdefault((min(a, b), max(a, b)), []).append((t, a, b))
+    x0 = head_x(c)
+    for sides in edges.values():
+        if len(sides) == 1:  # on the tank's side walls: out of t, the edge turning a -> b
+            t, a, b = sides[0]
+            name = "opening" if min(pts[a][1], pts[b][1]) > TANK[1] / 2 - 1e-9 else "wall"
+            for k in range(top):
+                face(name, "fluid", "", [ids[k][a], ids[k][b], ids[k + 1][b], ids[k + 1][a]])
+            continue
+        clamp = max(abs(pts[sides[0][1]][0] - x0), abs(pts[sides[0][2]][0] - x0)) < 1e-9
+        for k in range(fish0, fish0 + 5):
+            mats = [material(t, k) for t, _, _ in sides]
+            if (mats[0] == "fluid") == (mats[1] == "fluid"):
+                continue
+            solid = 0 if mats[1] == "fluid" else 1
+            _, a, b = sides[solid]
+            face("clamp" if clamp else "interface", mats[solid], mats[1 - solid],
+                 [ids[k][a], ids[k][b], ids[k + 1][b], ids[k + 1][a]])
+    for (name, _, _), nr in descriptors.items():
+        ng.SetBCName(nr - 1, name)  # the name of face descriptor nr (numbered from 1)
+    return Mesh(ng)
 
 
 def make_mesh(config: Config):
-    return make_mesh_2d(config) if config.dim == 2 else make_mesh_3d(config)
+    if config.dim == 2:
+        return make_mesh_2d(config)
+    return make_mesh_3d_layered(config) if config.fluid else make_mesh_3d(config)
 
 
 # ---------------------------------------------------------------- materials

@@ -100,9 +100,38 @@ def test_3d_scene_in_vacuum_builds_and_takes_a_step():
     assert all(math.isfinite(c) for c in d)
 
 
+def test_3d_tank_mesh_is_extruded_prisms_with_the_laminate_volumes():
+    from ngsolve import BND, CoefficientFunction, Integrate, specialcf
+
+    config = make_config(rf.Config, {"dim": 3, "order": 2, "body_h": 0.03, "far_h": 0.2})
+    mesh = rf.make_mesh(config)
+    assert {el.type.name for el in mesh.Elements()} == {"PRISM"}
+    one = CoefficientFunction(1.0)
+
+    def volume(region):
+        return Integrate(one, mesh, definedon=mesh.Materials(region))
+
+    area = rf.planform_area(config)
+    assert volume("cfrp") == pytest.approx(area * config.t_cfrp, rel=1e-12)
+    assert volume("mfc_a") == pytest.approx(volume("mfc_b"), rel=1e-12)
+    tank = float(np.prod(rf.TANK))
+    total = sum(volume(r) for r in ("fluid", "cfrp", "mfc_a", "mfc_b", "steel"))
+    assert total == pytest.approx(tank, rel=1e-12)
+    # the fish's surface (interface and clamp) is closed and its normals point outward
+    n = specialcf.normal(3)
+    fish = mesh.Boundaries("interface|clamp")
+    assert max(abs(Integrate(n[i], mesh, BND, definedon=fish)) for i in range(3)) < 1e-12
+    xn = Integrate(n[0], mesh, BND, definedon=mesh.Boundaries("clamp"))
+    clamp = Integrate(one, mesh, BND, definedon=mesh.Boundaries("clamp"))
+    assert clamp > 0 and xn == pytest.approx(-clamp)  # the head's front face, facing -x
+    top = Integrate(one, mesh, BND, definedon=mesh.Boundaries("opening"))
+    assert top == pytest.approx(rf.TANK[0] * rf.TANK[2], rel=1e-12)
+
+
 @pytest.mark.slow
 def test_3d_fsi_scene_builds_and_takes_a_step():
-    config = make_config(rf.Config, {"dim": 3, "order": 2, "frequency": 10.0})
+    config = make_config(rf.Config, {"dim": 3, "order": 2, "frequency": 10.0,
+                                     "body_h": 0.03, "far_h": 0.2})
     mesh, problem = rf.build(config)
     assert problem.fields == ["v", "p", "d"]
     dt = config.time_step

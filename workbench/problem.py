@@ -559,9 +559,10 @@ class MonolithicProblem:
         self._jac_points = None
         if not self.fsi:
             return
-        et = ET.TRIG if self.dim == 2 else ET.TET
-        ir = IntegrationRule(et, self.intorder)
-        self._jac_points = self.mesh.MapToAllElements({et: ir}, VOL)
+        present = {el.type for el in self.mesh.Elements(VOL)}
+        rules = {et: ir for et, ir in integration_rules(self.dim, self.intorder).items()
+                 if et in present}
+        self._jac_points = self.mesh.MapToAllElements(rules, VOL)
         self._fluid_mask = self.mesh.MaterialCF({self.fluid.region: 1.0}, default=0.0)
         self._mask = np.asarray(self._fluid_mask(self._jac_points)).ravel() > 0.5
         coords = CoefficientFunction((x, y) if self.dim == 2 else (x, y, z))
