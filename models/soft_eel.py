@@ -670,7 +670,7 @@ def accuracy_ladder(base: dict):
     measures the robot's own discretisation: the body and tail driven over
     one cycle with smooth switching (``rise_fraction`` 0.25) and the muscles
     ramped in over it, order 2 and 3, body elements of 6, 3 and 1.5 mm, 80,
-    160 and 320 steps per cycle.  Quantities: the tail's and the mid-body
+    160, 320 and 640 steps per cycle.  Quantities: the tail's and the mid-body
     marker A4's lateral amplitude over the cycle; errors against the finest
     rung, the observed order along the body element size at k = 2.
     """
@@ -684,7 +684,7 @@ def accuracy_ladder(base: dict):
                 {"order": k, "body_h": h_mm * 1e-3, "steps_per_cycle": steps})
 
     rungs = (rung(2, 6, 160), rung(2, 3, 160), rung(2, 1.5, 160), rung(3, 3, 160),
-             rung(2, 3, 80), rung(2, 3, 320))
+             rung(2, 3, 80), rung(2, 3, 320), rung(2, 3, 640))
     return LadderSpec(base=fixed, rungs=rungs, quantities=("tail_amplitude", "a4_amplitude"),
                       sequence=("k2 h6 s160", "k2 h3 s160", "k2 h1.5 s160"))
 

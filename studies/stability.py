@@ -243,7 +243,7 @@ def energy_ratio(series: dict, reference: dict) -> float | None:
         if keep.sum() < 2:
             return None
         t, e = t[keep], e[keep]
-        means.append(0.5 * np.sum((e[1:] + e[:-1]) * np.diff(t)) / (t[-1] - t[0]))
+        means.append(np.trapezoid(e, t) / (t[-1] - t[0]))
     return float(means[0] / means[1]) if means[1] > 0 else None
 
 
