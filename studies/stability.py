@@ -235,15 +235,14 @@ def energy_ratio(series: dict, reference: dict) -> float | None:
         end = min(series["time"][-1], reference["time"][-1])
     except (KeyError, IndexError):
         return None
+    start = 0.5 * end
     for s in (series, reference):
         t, e = np.asarray(s["time"]), np.asarray(s.get("kinetic_energy", []))
-        if len(e) != len(t):
+        if len(e) != len(t) or len(t) < 2:
             return None
-        keep = (t >= 0.5 * end) & (t <= end + 1e-12)
-        if keep.sum() < 2:
-            return None
-        t, e = t[keep], e[keep]
-        means.append(np.trapezoid(e, t) / (t[-1] - t[0]))
+        # the same window for both: its ends interpolated, not the nearest samples
+        tw = np.concatenate(([start], t[(t > start) & (t < end)], [end]))
+        means.append(np.trapezoid(np.interp(tw, t, e), tw) / (end - start))
     return float(means[0] / means[1]) if means[1] > 0 else None
 
 

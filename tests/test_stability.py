@@ -74,3 +74,17 @@ def test_energy_plot_draws_each_case_against_its_reference(tmp_path):
     assert rows[1]["energy_against"] == "dt_reference" and rows[1]["energy_ratio"] < 1
     assert plot_energy(rows, tmp_path / "e.png") and (tmp_path / "e.png").stat().st_size > 0
     assert not plot_energy([{"case": "dt_reference"}], tmp_path / "none.png")
+
+
+def test_energy_ratio_compares_the_same_window_whatever_the_sampling():
+    import numpy as np
+
+    from studies.stability import energy_ratio
+
+    # a start from rest, energy growing as t^4: ten steps against a hundred, with the
+    # window's start between samples of the coarse one (round-off in t)
+    coarse = np.concatenate(([0.0], np.cumsum([1e-6] * 10)))  # t_5 = 4.9999999999999996e-06
+    fine = np.linspace(0.0, 1e-5, 101)
+    ratio = energy_ratio({"time": coarse, "kinetic_energy": coarse**4},
+                         {"time": fine, "kinetic_energy": fine**4})
+    assert abs(ratio - 1.0) < 0.02  # the trapezoidal error of the coarse samples alone
