@@ -43,7 +43,11 @@ class NewtonSettings:
     it has reduced the residual by ``stall_rtol`` or more has reached its
     round-off floor above ``rtol`` (a first step under a tiny load: the
     residual is the noise of terms many orders larger): it stops there, at
-    the last accepted iterate, instead of failing.
+    the last accepted iterate, instead of failing.  1e-6: the eel's first
+    step at 640 steps per cycle (the muscles ramped in from zero) stalls at
+    2e-10 from 1.4e-3, a reduction of 1.7e-7, on fresh Jacobians too; that
+    is still a hundred times below the tolerance later steps are held to
+    (``step_rtol``).
 
     Steps are controlled by the affine-invariant natural monotonicity test:
     a step ``x - omega du`` is accepted when the simplified correction
@@ -87,7 +91,7 @@ class NewtonSettings:
     refresh: str = "cost"
     refresh_cost: float | None = 20.0
     floor_rtol: float = 1e-10
-    stall_rtol: float = 1e-7
+    stall_rtol: float = 1e-6
 
 
 #: Relative linear residual a solve must reach (iterative refinement, see
