@@ -559,10 +559,8 @@ class MonolithicProblem:
         self._jac_points = None
         if not self.fsi:
             return
-        present = {el.type for el in self.mesh.Elements(VOL)}
-        rules = {et: ir for et, ir in integration_rules(self.dim, self.intorder).items()
-                 if et in present}
-        self._jac_points = self.mesh.MapToAllElements(rules, VOL)
+        self._jac_points = self.mesh.MapToAllElements(
+            integration_rules(self.dim, self.intorder), VOL)  # every element type
         self._fluid_mask = self.mesh.MaterialCF({self.fluid.region: 1.0}, default=0.0)
         self._mask = np.asarray(self._fluid_mask(self._jac_points)).ravel() > 0.5
         coords = CoefficientFunction((x, y) if self.dim == 2 else (x, y, z))
