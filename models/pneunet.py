@@ -158,6 +158,14 @@ VARIANTS = ("chamber2d", "section2d", "full3d")
 #: The gravity step: load increments down to 2^-GRAVITY_SPLITS of the weight (the free
 #: actuator sags by centimetres, which one Newton solve does not reach).
 GRAVITY_SPLITS = 10
+#: The gravity step's continuation starts at this fraction of the weight and doubles it
+#: after easy increments: measured on the eleven-chamber actuator (FEM), 2D section 501
+#: Newton iterations in 64 s against 457 in 97 s from the full weight (seven failed halvings
+#: first); in 3D the full weight and its half each failed after 20-25 s, its quarter after
+#: 30 iterations (372 s), where 1/256 converged in 18 and the next ones in 4.
+GRAVITY_FIRST_INCREMENT = 2.0**-8
+#: Newton iterations a gravity step is expected to take (for the choice to compile integrands).
+GRAVITY_SOLVES = 500
 
 
 @dataclass(frozen=True)
@@ -721,8 +729,12 @@ def build_problem(config: Config, mesh, steady: bool = False, air_as_solid: bool
                              symmetry={"symmetry": 2} if dim == 3 and config.symmetry else None)
     newton = NewtonSettings(rtol=config.newton_rtol, step_rtol=config.newton_step_rtol,
                             max_iterations=config.newton_max_iterations)
+    # Newton iterations expected (compiled integrands pay from about 5e6 unknown-iterations):
+    # the eleven-chamber section's gravity step took 457, a time step about 20 (section2d)
+    solves = GRAVITY_SOLVES if steady else 20 * round(config.t_end / config.time_step)
     return MonolithicProblem(mesh, order=config.order, fluid=fluid, solid=solid, bcs=bcs,
-                             steady=steady, newton=newton, extension=config.extension)
+                             steady=steady, newton=newton, extension=config.extension,
+                             expected_solves=solves)
 
 
 def tip_point(config: Config) -> tuple[float, ...]:
@@ -818,7 +830,8 @@ def run(config: Config, progress=None, out_dir=None):
 
     def initial(log):
         static = build_problem(config, mesh, steady=True, air_as_solid=True)
-        solve_steady(static, log, max_splits=GRAVITY_SPLITS, grow=True)
+        solve_steady(static, log, max_splits=GRAVITY_SPLITS, grow=True,
+                     first_increment=GRAVITY_FIRST_INCREMENT)
         _copy_state(static, problem)
         problem.relax_extension()
         gravity_tip["dy"] = float(tip(problem.component("d"))[1])

@@ -103,3 +103,58 @@ def test_load_continuation_predictor_saves_newton_iterations_not_accuracy():
     assert predicted.newton_iterations < plain.newton_iterations
     # the same equilibrium to the nearly incompressible solve's round-off (1.6e-8 measured)
     assert np.max(np.abs(x_predicted - x_plain)) < 1e-6 * np.max(np.abs(x_plain))
+
+
+def test_load_continuation_from_a_first_increment_reaches_the_same_equilibrium():
+    """CSM1 nearly incompressible: starting at a sixteenth of the load and doubling after
+    easy increments needs no failed solve and ends where the halving continuation does."""
+    import numpy as np
+
+    from models import turek_hron as th
+    from workbench.params import make_config
+    from workbench.timestepping import SolveLog, solve_steady
+
+    config = make_config(th.Config, {"case": "CSM1", "order": 2, "nu_s": 0.4999})
+    runs = {}
+    for first in (1.0, 1.0 / 16):
+        _, problem = th.build(config)
+        log = SolveLog()
+        solve_steady(problem, log, grow=True, first_increment=first)
+        runs[first] = (log, np.array(problem.gfu.vec))
+    (halved, x_halved), (started, x_started) = runs[1.0], runs[1.0 / 16]
+    assert halved.load_splits > 0 and started.load_splits == 0
+    assert np.max(np.abs(x_started - x_halved)) < 1e-6 * np.max(np.abs(x_halved))
+
+
+def test_steady_solid_residual_and_jacobian_from_the_energy_match_the_stress_power():
+    """A steady solid-only problem assembles its elastic terms as the energy's variation;
+    they are the stress power P(F) : grad z and its linearisation, to round-off."""
+    import numpy as np
+    from ngsolve import BilinearForm, CF, dx, x, y
+
+    from workbench.materials import Yeoh
+    from workbench.problem import integration_rules
+    from workbench.solid import stress_power
+
+    r = Rectangle(1.0, 0.1).Face()
+    r.edges.Min(X).name = "clamp"
+    mesh = Mesh(OCCGeometry(r, dim=2).GenerateMesh(maxh=0.05))
+    mat = Yeoh(1e4, 2e3, 100.0, kappa=1e6, rho=1.0)
+    problem = MonolithicProblem(mesh, order=2, solid=SolidModel({"default": mat}),
+                                bcs=BoundaryConditions(displacement_dirichlet="clamp"),
+                                steady=True)
+    d = problem.component("d")
+    d.Set(CF((0.05 * x * y, 0.1 * x * x)))
+    u, z = problem.X.TrialFunction()[0], problem.X.TestFunction()[0]
+    direct = BilinearForm(problem.X)
+    direct += stress_power(mat, u, z) * dx(intrules=integration_rules(2, problem.intorder))
+    vec = problem.gfu.vec
+    r_energy, r_direct = vec.CreateVector(), vec.CreateVector()
+    problem.a.Apply(vec, r_energy)
+    direct.Apply(vec, r_direct)
+    r_energy, r_direct = np.array(r_energy), np.array(r_direct)
+    assert np.linalg.norm(r_energy - r_direct) < 1e-12 * np.linalg.norm(r_direct)
+    problem.a.AssembleLinearization(vec)
+    direct.AssembleLinearization(vec)
+    a, b = (np.array(m.mat.AsVector()) for m in (problem.a, direct))
+    assert np.max(np.abs(a - b)) < 1e-12 * np.max(np.abs(b))

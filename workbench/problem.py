@@ -42,6 +42,7 @@ from ngsolve import (
     LinearForm,
     NodeId,
     Parameter,
+    Variation,
     VectorH1,
     ds,
     dx,
@@ -175,12 +176,16 @@ class _Terms:
 
     Volume regions (materials) by default; ``boundary=True`` gathers boundary
     integrands (regions are boundary names).  Every sum is integrated with the
-    quadrature order ``intorder`` (:func:`integration_rules`).
+    quadrature order ``intorder`` (:func:`integration_rules`).  ``energy=True``
+    gathers energy densities instead of integrands: the form gets their
+    variation (NGSolve's ``Variation``: the residual is the energy's first
+    derivative by automatic differentiation, the Jacobian its second).
     """
 
-    def __init__(self, boundary: bool = False):
+    def __init__(self, boundary: bool = False, energy: bool = False):
         self.terms: dict[str, list] = {}
         self.boundary = boundary
+        self.energy = energy
 
     def add(self, region: str, expr) -> None:
         self.terms.setdefault(region, []).append(expr)
@@ -193,7 +198,10 @@ class _Terms:
                 total = total + e
             measure = (ds(definedon=mesh.Boundaries(region), intrules=rules) if self.boundary
                        else dx(definedon=mesh.Materials(region), intrules=rules))
-            form += compile_cf(total, real, maxderiv) * measure
+            if self.energy:  # residual and Jacobian: first and second variation
+                form += Variation(compile_cf(total, real, 2) * measure)
+            else:
+                form += compile_cf(total, real, maxderiv) * measure
         return form
 
 
@@ -355,6 +363,7 @@ class MonolithicProblem:
         v0, d0 = old.get("v"), old.get("d")
         th, dt = self.theta, self.dt
         a, b, af = _Terms(), _Terms(), _Terms()
+        energies = _Terms(energy=True)  # stored energies, where the solid's test function is d's
         a_s, b_s, af_s = _Terms(True), _Terms(True), _Terms(True)  # boundary integrands
 
         if self.fluid is not None:
@@ -421,7 +430,14 @@ class MonolithicProblem:
                 Ea = act(self.time) if act is not None else None
                 if self.steady:
                     ws = w if self.has_v else zt  # the momentum's test function
-                    a.add(rs, so.stress_power(mat, d, ws, Ea))
+                    if self.has_v:
+                        a.add(rs, so.stress_power(mat, d, ws, Ea))
+                    else:
+                        # tested with d's own test function, the stress power is the
+                        # energy's variation: assembled from the energy, about five
+                        # times faster than P(F) : grad w with P by symbolic
+                        # differentiation (Yeoh, P2 tets, measured)
+                        energies.add(rs, so.stored_energy(mat, d, Ea))
                     if self.has_v:
                         # the solid is at rest; weighted like the unsteady kinematic row
                         # (1/dt) so the mesh extension cannot perturb the interface
@@ -456,7 +472,8 @@ class MonolithicProblem:
                     b.add(region, -(th * f + (1 - th) * prev[region]))
 
         real, mesh, q = self.realcompile, self.mesh, self.intorder
-        self.a = a_s.into(a.into(BilinearForm(self.X), mesh, q, real, 1), mesh, q, real, 1)
+        self.a = a_s.into(a.into(energies.into(BilinearForm(self.X), mesh, q, real),
+                                 mesh, q, real, 1), mesh, q, real, 1)
         self.b = b_s.into(b.into(LinearForm(self.X), mesh, q, real, 0), mesh, q, real, 0)
         self.force_form = (af_s.into(af.into(BilinearForm(self.X), mesh, q, real, 0),
                                      mesh, q, real, 0) if af.terms else None)

@@ -178,6 +178,11 @@ class SolidModel:
         return "|".join(self.materials)
 
 
+def stored_energy(material, d, E_active=None):
+    """W(F(d)): the strain energy per reference volume (its variation is the stress power)."""
+    return material.energy(deformation_gradient(d), E_active)
+
+
 def stress_power(material, d, w, E_active=None):
     """P(F(d)) : grad w."""
     return InnerProduct(first_piola(material, deformation_gradient(d), E_active), Grad(w))

@@ -57,7 +57,7 @@ EASY_ITERATIONS = 6
 
 
 def solve_steady(problem, log: SolveLog, max_splits: int = 4, grow: bool = False,
-                 predict: bool = True) -> None:
+                 predict: bool = True, first_increment: float = 1.0) -> None:
     """Steady Newton solve, with load continuation if the full load diverges.
 
     The loads (prescribed velocities, body forces, active strains through
@@ -74,8 +74,11 @@ def solve_steady(problem, log: SolveLog, max_splits: int = 4, grow: bool = False
     on the gravity step of the eleven-chamber pneunet section (FEM, 8 754
     unknowns, 7 halvings): 457 Newton iterations and 157 factorisations
     against 2 160 and 961 without, 112 s against 384 s, the same tip to 1e-9 m.
+    ``first_increment`` (a power of two, with ``grow``) starts the
+    continuation at that fraction of the load instead of halving down to it
+    through failed solves.
     """
-    done, inc, splits = 0.0, 1.0, 0
+    done, inc, splits = 0.0, first_increment, 0
     previous = None  # (load, state) converged before the last one
     while done < 1.0:
         target = min(1.0, done + inc)
