@@ -130,7 +130,7 @@ def test_steady_solid_residual_and_jacobian_from_the_energy_match_the_stress_pow
     """A steady solid-only problem assembles its elastic terms as the energy's variation;
     they are the stress power P(F) : grad z and its linearisation, to round-off."""
     import numpy as np
-    from ngsolve import BilinearForm, CF, dx, x, y
+    from ngsolve import CF, BilinearForm, dx, x, y
 
     from workbench.materials import Yeoh
     from workbench.problem import integration_rules
@@ -158,3 +158,31 @@ def test_steady_solid_residual_and_jacobian_from_the_energy_match_the_stress_pow
     direct.AssembleLinearization(vec)
     a, b = (np.array(m.mat.AsVector()) for m in (problem.a, direct))
     assert np.max(np.abs(a - b)) < 1e-12 * np.max(np.abs(b))
+
+
+def test_swapped_solid_rows_give_the_same_motion():
+    """A solid-only run tests its momentum with d's test function (the elastic term then
+    assembles from the energy): the same trajectory as the momentum tested with v's."""
+    import numpy as np
+
+    class Unswapped(MonolithicProblem):
+        def _solid_rows_swapped(self) -> bool:
+            return False
+
+    runs = []
+    for cls in (MonolithicProblem, Unswapped):
+        problem = _beam(25)
+        if cls is Unswapped:
+            problem = Unswapped(problem.mesh, order=2, solid=problem.solid, bcs=problem.bcs)
+        assert problem.solid_rows_swapped == (cls is MonolithicProblem)
+        tips = []
+
+        def record(step, t, p=problem, tips=tips):
+            tips.append(p.component("d")(p.mesh(1.0, 0.05))[1])
+
+        TimeLoop(dt=0.01, t_end=0.1, scheme="crank_nicolson").run(problem, record)
+        runs.append((np.array(tips), np.array(problem.gfu.vec)))
+    (tips, x), (tips_ref, x_ref) = runs
+    assert tips_ref[-1] < -1e-3  # the beam has moved
+    assert np.max(np.abs(tips - tips_ref)) < 1e-9 * np.max(np.abs(tips_ref))
+    assert np.max(np.abs(x - x_ref)) < 1e-8 * np.max(np.abs(x_ref))

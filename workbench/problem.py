@@ -364,6 +364,10 @@ class MonolithicProblem:
         th, dt = self.theta, self.dt
         a, b, af = _Terms(), _Terms(), _Terms()
         energies = _Terms(energy=True)  # stored energies, where the solid's test function is d's
+        # the solid's momentum and kinematic rows: tested with w and zt; swapped where
+        # nothing else shares the rows (see _solid_rows_swapped)
+        self.solid_rows_swapped = self._solid_rows_swapped()
+        mw, kw = (zt, w) if self.solid_rows_swapped else (w, zt)
         a_s, b_s, af_s = _Terms(True), _Terms(True), _Terms(True)  # boundary integrands
 
         if self.fluid is not None:
@@ -446,14 +450,17 @@ class MonolithicProblem:
                         b.add(rs, -self.load * so.body_force(mat, g(self.time), ws))
                 else:
                     Ea0 = act(self.time_old) if act is not None else None
-                    a.add(rs, mat.rho * InnerProduct(v - v0, w) / dt
-                          + th * so.stress_power(mat, d, w, Ea)
-                          + InnerProduct((d - d0) / dt - th * v, zt))
-                    b.add(rs, (1 - th) * so.stress_power(mat, d0, w, Ea0)
-                          - (1 - th) * InnerProduct(v0, zt))
+                    a.add(rs, mat.rho * InnerProduct(v - v0, mw) / dt
+                          + InnerProduct((d - d0) / dt - th * v, kw))
+                    if self.solid_rows_swapped:  # the stress power is the energy's variation
+                        energies.add(rs, th * so.stored_energy(mat, d, Ea))
+                    else:
+                        a.add(rs, th * so.stress_power(mat, d, mw, Ea))
+                    b.add(rs, (1 - th) * so.stress_power(mat, d0, mw, Ea0)
+                          - (1 - th) * InnerProduct(v0, kw))
                     if g is not None:
-                        b.add(rs, -(th * so.body_force(mat, g(self.time), w)
-                                    + (1 - th) * so.body_force(mat, g(self.time_old), w)))
+                        b.add(rs, -(th * so.body_force(mat, g(self.time), mw)
+                                    + (1 - th) * so.body_force(mat, g(self.time_old), mw)))
 
         if self.solid is not None:
             self._solid_surface_terms(a_s, b_s, trial, test, old)
@@ -466,8 +473,8 @@ class MonolithicProblem:
                 for region, f in self.pair_loads.loads(self.time, ws).items():
                     b.add(region, -self.load * f)
             else:
-                new = self.pair_loads.loads(self.time, w)
-                prev = self.pair_loads.loads(self.time_old, w)
+                new = self.pair_loads.loads(self.time, mw)
+                prev = self.pair_loads.loads(self.time_old, mw)
                 for region, f in new.items():
                     b.add(region, -(th * f + (1 - th) * prev[region]))
 
@@ -479,10 +486,27 @@ class MonolithicProblem:
                                      mesh, q, real, 0) if af.terms else None)
         self.contact = None
         if self.solid is not None and (self.solid.contact or self.solid.ties):
-            ws = w if self.has_v else zt
+            ws = w if self.has_v and not self.solid_rows_swapped else zt
             self.contact = so.ContactTerms(self.mesh, self.solid.contact, self.solid.ties,
                                            self.solid.region, d, ws, self.a,
                                            self.component("d"))
+
+    def _solid_rows_swapped(self) -> bool:
+        """Whether the solid's momentum is tested with d's test function, the kinematic
+        row (d - d0)/dt = v with v's.
+
+        The same equations, their rows exchanged, where the exchange is one: an
+        unsteady solid-only problem whose velocity and displacement have the
+        same free dofs.  The elastic term is then the variation of the stored
+        energy and assembles from it (NGSolve's ``Variation``), about five
+        times faster than P(F) : grad w with P by symbolic differentiation.
+        With a fluid the velocity rows carry the coupled momentum balance and
+        stay as they are.
+        """
+        if self.solid is None or self.fluid is not None or not self.has_v:
+            return False
+        V, D = (self.X.components[self.fields.index(n)] for n in ("v", "d"))
+        return np.array_equal(np.array(list(V.FreeDofs())), np.array(list(D.FreeDofs())))
 
     def _solid_surface_terms(self, a_s, b_s, trial, test, old) -> None:
         """Follower pressures and membrane layers on the solid's boundaries.
@@ -491,9 +515,10 @@ class MonolithicProblem:
         at the old one; steady solves scale the pressure by the load factor.
         """
         s, th, dt = self.solid, self.theta, self.dt
-        d, zt, w, v = trial["d"], test["d"], test.get("v"), trial.get("v")
+        d, zt, v = trial["d"], test["d"], trial.get("v")
         d0, v0 = old["d"], old.get("v")
-        ws = w if self.has_v else zt
+        # the momentum's test function (steady without v, or rows swapped: d's)
+        ws = w = test.get("v") if self.has_v and not self.solid_rows_swapped else zt
         g = so.time_function(s.body_force)
         for regex, pressure in s.pressure.items():
             N = outward_normal(self.mesh, regex, s.region)
