@@ -57,3 +57,40 @@ def test_numerical_failure_exits_3_with_the_reason_in_json():
     doc = json.loads(out.stdout)
     assert doc["status"] == "failed" and doc["error"]["reason"] == "newton_divergence"
     assert len(doc["error"]["residuals"]) >= 2
+
+
+def test_sigterm_stops_a_run_with_exit_130_and_keeps_the_steps_done(tmp_path):
+    """A batch system's SIGTERM (or Ctrl-C) mid-run: status "interrupted", exit 130, and
+    the steps done are in result.h5."""
+    import os
+    import re
+    import signal
+    import threading
+    import time
+
+    from workbench.result import Result
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "workbench", "run", "turek_hron", "--set", "case=CSM3",
+         "--set", "order=2", "--json", "--out", str(tmp_path)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    err = bytearray()
+
+    def read_stderr():
+        while chunk := os.read(proc.stderr.fileno(), 4096):
+            err.extend(chunk)
+
+    threading.Thread(target=read_stderr, daemon=True).start()
+    deadline = time.monotonic() + 240
+    # wait for the progress bar to show simulated time past the start
+    while not re.search(rb"\| 0\.0*[1-9][0-9.e-]*/", bytes(err)):
+        assert time.monotonic() < deadline and proc.poll() is None, bytes(err)[-500:]
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGTERM)
+    out, _ = proc.communicate(timeout=120)
+    assert proc.returncode == 130
+    summary = json.loads(out)
+    assert summary["status"] == "interrupted"
+    saved = Result.from_hdf5(tmp_path / "result.h5")
+    assert saved.status == "interrupted"
+    assert saved.error["step"] >= 1 and len(saved.series["time"]) >= 2

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import signal
 import sys
 from pathlib import Path
 
@@ -18,6 +19,12 @@ from .parallel import threads
 from .progress import TimeBar
 
 EXIT_OK, EXIT_INPUT, EXIT_NUMERICAL = 0, 2, 3
+#: Exit code of a run stopped by SIGINT or SIGTERM (128 + SIGINT, the shell's convention).
+EXIT_INTERRUPTED = 130
+
+
+def _raise_interrupt(signum, frame):
+    raise KeyboardInterrupt
 
 
 def _scenes():
@@ -97,10 +104,21 @@ def cmd_run(args) -> int:
     config = scene.make_config(_parse_sets(args.set))
     out_dir = Path(args.out) if args.out else None
     bar = TimeBar(enabled=not args.quiet)
+    # a batch system's SIGTERM stops the run like Ctrl-C: the steps done are written
+    signal.signal(signal.SIGTERM, _raise_interrupt)
     try:
         with threads(args.threads):
             result = scene.run(config, progress=bar, out_dir=out_dir)
         code = EXIT_OK
+    except KeyboardInterrupt as err:
+        result = getattr(err, "result", None)
+        print("interrupted", file=sys.stderr)
+        if result is None:  # before the first step: nothing to keep
+            from .result import Result
+
+            result = Result(scene=scene.name, params=scene.params_of(config),
+                            status="interrupted")
+        code = EXIT_INTERRUPTED
     except NumericalError as err:
         bar.close()
         result = err.result

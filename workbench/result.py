@@ -43,9 +43,11 @@ class Result:
     metadata:
         ndof, wall time, versions, solver statistics.
     status:
-        ``"succeeded"`` or ``"failed"``.
+        ``"succeeded"``, ``"failed"`` or ``"interrupted"`` (SIGINT/SIGTERM; the
+        steps done are kept).
     error:
-        For failed runs, the typed reason (``NumericalError.to_dict()``).
+        For failed runs, the typed reason (``NumericalError.to_dict()``); for
+        interrupted ones the time and step reached.
     """
 
     scene: str

@@ -164,6 +164,12 @@ def finish_run(rec: Recorder, config, record: Callable[[int, float], None],
         err.result = result("failed", err.to_dict())
         _write(rec, err.result)
         raise
+    except KeyboardInterrupt as err:  # Ctrl-C, or SIGTERM through the CLI: keep what was done
+        err.result = result("interrupted", {
+            "reason": "interrupted", "message": "the run was interrupted (SIGINT or SIGTERM)",
+            "time": problem.time.Get(), "step": log.steps})
+        _write(rec, err.result)
+        raise
     res = result("succeeded")
     _write(rec, res)
     return res
