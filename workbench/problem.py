@@ -365,9 +365,11 @@ class MonolithicProblem:
         a, b, af = _Terms(), _Terms(), _Terms()
         energies = _Terms(energy=True)  # stored energies, where the solid's test function is d's
         # the solid's momentum and kinematic rows: tested with w and zt; swapped where
-        # nothing else shares the rows (see _solid_rows_swapped)
+        # nothing else shares the rows (see _solid_rows_swapped); without v (steady
+        # solid-only) the momentum is tested with zt
         self.solid_rows_swapped = self._solid_rows_swapped()
-        mw, kw = (zt, w) if self.solid_rows_swapped else (w, zt)
+        mw = w if self.has_v and not self.solid_rows_swapped else zt
+        kw = w if self.solid_rows_swapped else zt
         a_s, b_s, af_s = _Terms(True), _Terms(True), _Terms(True)  # boundary integrands
 
         if self.fluid is not None:
@@ -433,21 +435,19 @@ class MonolithicProblem:
                 act = s.active_strain.get(rs)
                 Ea = act(self.time) if act is not None else None
                 if self.steady:
-                    ws = w if self.has_v else zt  # the momentum's test function
                     if self.has_v:
-                        a.add(rs, so.stress_power(mat, d, ws, Ea))
+                        a.add(rs, so.stress_power(mat, d, mw, Ea))
+                        # the solid is at rest; weighted like the unsteady kinematic row
+                        # (1/dt) so the mesh extension cannot perturb the interface
+                        a.add(rs, STEADY_KINEMATIC_WEIGHT * InnerProduct(v, zt))
                     else:
                         # tested with d's own test function, the stress power is the
                         # energy's variation: assembled from the energy, about five
                         # times faster than P(F) : grad w with P by symbolic
                         # differentiation (Yeoh, P2 tets, measured)
                         energies.add(rs, so.stored_energy(mat, d, Ea))
-                    if self.has_v:
-                        # the solid is at rest; weighted like the unsteady kinematic row
-                        # (1/dt) so the mesh extension cannot perturb the interface
-                        a.add(rs, STEADY_KINEMATIC_WEIGHT * InnerProduct(v, zt))
                     if g is not None:
-                        b.add(rs, -self.load * so.body_force(mat, g(self.time), ws))
+                        b.add(rs, -self.load * so.body_force(mat, g(self.time), mw))
                 else:
                     Ea0 = act(self.time_old) if act is not None else None
                     a.add(rs, mat.rho * InnerProduct(v - v0, mw) / dt
@@ -463,14 +463,13 @@ class MonolithicProblem:
                                     + (1 - th) * so.body_force(mat, g(self.time_old), mw)))
 
         if self.solid is not None:
-            self._solid_surface_terms(a_s, b_s, trial, test, old)
+            self._solid_surface_terms(a_s, b_s, trial, mw, old)
 
         self.pair_loads = None
         if self.solid is not None and self.solid.pair_forces:
             self.pair_loads = so.PairForceLoads(self.mesh, self.solid.pair_forces, self.dim)
             if self.steady:
-                ws = w if self.has_v else zt
-                for region, f in self.pair_loads.loads(self.time, ws).items():
+                for region, f in self.pair_loads.loads(self.time, mw).items():
                     b.add(region, -self.load * f)
             else:
                 new = self.pair_loads.loads(self.time, mw)
@@ -486,9 +485,8 @@ class MonolithicProblem:
                                      mesh, q, real, 0) if af.terms else None)
         self.contact = None
         if self.solid is not None and (self.solid.contact or self.solid.ties):
-            ws = w if self.has_v and not self.solid_rows_swapped else zt
             self.contact = so.ContactTerms(self.mesh, self.solid.contact, self.solid.ties,
-                                           self.solid.region, d, ws, self.a,
+                                           self.solid.region, d, mw, self.a,
                                            self.component("d"))
 
     def _solid_rows_swapped(self) -> bool:
@@ -508,41 +506,40 @@ class MonolithicProblem:
         V, D = (self.X.components[self.fields.index(n)] for n in ("v", "d"))
         return np.array_equal(np.array(list(V.FreeDofs())), np.array(list(D.FreeDofs())))
 
-    def _solid_surface_terms(self, a_s, b_s, trial, test, old) -> None:
+    def _solid_surface_terms(self, a_s, b_s, trial, mw, old) -> None:
         """Follower pressures and membrane layers on the solid's boundaries.
 
         Weighted like the elastic stress: theta at the new level, 1 - theta
         at the old one; steady solves scale the pressure by the load factor.
+        ``mw`` is the solid momentum's test function (see :meth:`_build_forms`).
         """
         s, th, dt = self.solid, self.theta, self.dt
-        d, zt, v = trial["d"], test["d"], trial.get("v")
+        d, v = trial["d"], trial.get("v")
         d0, v0 = old["d"], old.get("v")
-        # the momentum's test function (steady without v, or rows swapped: d's)
-        ws = w = test.get("v") if self.has_v and not self.solid_rows_swapped else zt
         g = so.time_function(s.body_force)
         for regex, pressure in s.pressure.items():
             N = outward_normal(self.mesh, regex, s.region)
             if self.steady:
-                a_s.add(regex, self.load * so.follower_pressure(pressure(self.time), d, ws,
+                a_s.add(regex, self.load * so.follower_pressure(pressure(self.time), d, mw,
                                                                  self.dim, N))
             else:
-                a_s.add(regex, th * so.follower_pressure(pressure(self.time), d, w, self.dim,
+                a_s.add(regex, th * so.follower_pressure(pressure(self.time), d, mw, self.dim,
                                                          N))
-                b_s.add(regex, (1 - th) * so.follower_pressure(pressure(self.time_old), d0, w,
+                b_s.add(regex, (1 - th) * so.follower_pressure(pressure(self.time_old), d0, mw,
                                                                self.dim, N))
         for regex, mem in s.membranes.items():
             rho_t = mem.mass_per_area
             if self.steady:
-                a_s.add(regex, so.membrane_stress_power(mem, d, ws, self.dim))
+                a_s.add(regex, so.membrane_stress_power(mem, d, mw, self.dim))
                 if g is not None and rho_t:
-                    b_s.add(regex, -self.load * rho_t * InnerProduct(g(self.time), ws))
+                    b_s.add(regex, -self.load * rho_t * InnerProduct(g(self.time), mw))
             else:
-                a_s.add(regex, rho_t * InnerProduct(v - v0, w) / dt
-                        + th * so.membrane_stress_power(mem, d, w, self.dim))
-                b_s.add(regex, (1 - th) * so.membrane_stress_power(mem, d0, w, self.dim))
+                a_s.add(regex, rho_t * InnerProduct(v - v0, mw) / dt
+                        + th * so.membrane_stress_power(mem, d, mw, self.dim))
+                b_s.add(regex, (1 - th) * so.membrane_stress_power(mem, d0, mw, self.dim))
                 if g is not None and rho_t:
                     b_s.add(regex, -rho_t * InnerProduct(th * g(self.time)
-                                                         + (1 - th) * g(self.time_old), w))
+                                                         + (1 - th) * g(self.time_old), mw))
 
     # ---------------------------------------------------------- force probes
     def _build_force_probes(self) -> None:
