@@ -161,10 +161,11 @@ def _progress_bar(enabled: bool):
     if not enabled:
         return None
     try:
-        from tqdm import tqdm
+        from workbench.progress import tqdm_bar
+
+        return tqdm_bar(total=0, unit="job", desc="sweep")
     except ImportError:
         return None
-    return tqdm(total=0, unit="job", desc="sweep")
 
 
 def as_dataframe(rows: list[dict]):

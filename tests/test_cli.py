@@ -73,7 +73,8 @@ def test_sigterm_stops_a_run_with_exit_130_and_keeps_the_steps_done(tmp_path):
     proc = subprocess.Popen(
         [sys.executable, "-m", "workbench", "run", "turek_hron", "--set", "case=CSM3",
          "--set", "order=2", "--json", "--out", str(tmp_path)],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        env={**os.environ, "TQDM_MININTERVAL": "0.1"})  # the bar into a pipe, redrawn often
     err = bytearray()
 
     def read_stderr():

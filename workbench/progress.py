@@ -1,8 +1,24 @@
-"""Progress bar over simulated time (tqdm on stderr), the ``progress`` callback of a run."""
+"""Progress bars on stderr (tqdm): simulated time of a run, jobs of a sweep."""
 
 from __future__ import annotations
 
+import os
 import sys
+
+#: Seconds between redraws when stderr is not a terminal (a log file of a batch
+#: job or of ``nohup``): a bar redrawn ten times a second there fills the log.
+#: ``TQDM_MININTERVAL`` in the environment sets it instead.
+LOG_INTERVAL = 30.0
+
+
+def tqdm_bar(**kwargs):
+    """A tqdm bar on stderr, redrawn every :data:`LOG_INTERVAL` s into a log file."""
+    from tqdm import tqdm
+
+    if not sys.stderr.isatty():
+        kwargs.setdefault("mininterval",
+                          float(os.environ.get("TQDM_MININTERVAL", LOG_INTERVAL)))
+    return tqdm(file=sys.stderr, **kwargs)
 
 
 class TimeBar:
@@ -16,14 +32,14 @@ class TimeBar:
         if not self.enabled:
             return
         if self.bar is None:
-            from tqdm import tqdm
-
-            self.bar = tqdm(total=t_end, unit="s", file=sys.stderr, desc=self.desc,
-                            bar_format="{l_bar}{bar}| {n:.4g}/{total:.4g} s "
-                                       "[{elapsed}<{remaining}]")
+            self.bar = tqdm_bar(total=t_end, unit="s", desc=self.desc,
+                                bar_format="{l_bar}{bar}| {n:.4g}/{total:.4g} s "
+                                           "[{elapsed}<{remaining}]")
         self.bar.n = min(t, t_end)
-        self.bar.refresh()
+        self.bar.update(0)  # redraws at most every ``mininterval``
 
     def close(self) -> None:
+        """End the bar (again: nothing)."""
         if self.bar is not None:
             self.bar.close()
+            self.bar = None
