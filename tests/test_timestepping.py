@@ -42,6 +42,7 @@ def test_a_diverging_step_is_retried_in_halves():
     loop.run(problem, lambda s, t: rows.append(t))
     assert rows == pytest.approx([0.05])  # recorded at the full steps only
     assert loop.log.substeps == 2
+    assert loop.log.failed_iterations == 6  # the failed attempt's work is counted too
     assert problem.time.Get() == pytest.approx(0.05)
     # the same state as two steps of 0.025 s: the failed attempt left nothing behind
     fine = _beam(6)
@@ -123,6 +124,7 @@ def test_load_continuation_from_a_first_increment_reaches_the_same_equilibrium()
         runs[first] = (log, np.array(problem.gfu.vec))
     (halved, x_halved), (started, x_started) = runs[1.0], runs[1.0 / 16]
     assert halved.load_splits > 0 and started.load_splits == 0
+    assert halved.failed_iterations > 0 and started.failed_iterations == 0
     assert np.max(np.abs(x_started - x_halved)) < 1e-6 * np.max(np.abs(x_halved))
 
 

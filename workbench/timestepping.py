@@ -36,11 +36,16 @@ class SolveLog:
     load_splits: int = 0  # steady solves: how often the load increment was halved
     substeps: int = 0  # time steps retried in halves after a Newton divergence
     newton_restarts: int = 0  # solves restarted with fresh Jacobians (Newton.solve)
+    failed_iterations: int = 0  # Newton iterations of solves that failed (then retried)
 
     def add(self, stats) -> None:
         self.newton_iterations += stats.iterations
         self.factorizations += stats.factorizations
         self.newton_restarts += stats.restarts
+
+    def add_failed(self, err) -> None:
+        """Count the iterations of a failed solve that is retried (its residual history)."""
+        self.failed_iterations += max(len(err.residuals) - 1, 0)
 
     def to_dict(self) -> dict:
         n = max(self.steps, 1)
@@ -49,7 +54,8 @@ class SolveLog:
                 "newton_iterations_per_step": self.newton_iterations / n,
                 "factorizations_per_step": self.factorizations / n,
                 "det_F_min": self.det_F_min, "load_splits": self.load_splits,
-                "substeps": self.substeps, "newton_restarts": self.newton_restarts}
+                "substeps": self.substeps, "newton_restarts": self.newton_restarts,
+                "failed_iterations": self.failed_iterations}
 
 
 #: Newton iterations within which a load increment counts as easy (``solve_steady(grow=True)``).
@@ -95,9 +101,10 @@ def solve_steady(problem, log: SolveLog, max_splits: int = 4, grow: bool = False
         smallest = inc <= 0.5**max_splits
         try:  # a Newton restart only for the smallest increment: halving is the cheaper remedy
             stats = problem.solve_current(restart=smallest)
-        except NewtonDivergence:
+        except NewtonDivergence as err:
             if smallest:
                 raise
+            log.add_failed(err)
             splits += 1
             log.load_splits = splits
             inc *= 0.5
@@ -181,9 +188,10 @@ class TimeLoop:
             # a Newton restart only where no halving is left (halving is the cheaper remedy)
             self.log.add(problem.solve_current(step if depth == 0 else max(step, 2),
                                                restart=saved is None))
-        except NewtonDivergence:
+        except NewtonDivergence as err:
             if saved is None:
                 raise
+            self.log.add_failed(err)
             problem.restore_state(saved)
             self.log.substeps += 2
             self._advance(problem, t, 0.5 * dt, step, depth + 1)
