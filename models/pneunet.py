@@ -238,6 +238,11 @@ class Config:
                                       "shifted_crank_nicolson"))
     theta_shift: float = param(1.0, "1/s", "c of the shifted Crank-Nicolson scheme",
                                min=0.0)
+    solid_form: str = param("displacement", "", "the silicone's finite-element form: "
+                            "displacement, or hu_washizu (strain and stress as element "
+                            "fields: far fewer Newton iterations under the section's large "
+                            "rotations; model=fem only)",
+                            choices=("displacement", "hu_washizu"))
     newton_rtol: float = param(1e-8, "", "Newton tolerance: residual reduction per solve",
                                min=0.0, min_exclusive=True, max=1e-2)
     newton_step_rtol: float = param(1e-6, "", "Newton tolerance of later time steps "
@@ -285,6 +290,9 @@ class Config:
         if self.dim == 3 and CHANNEL + 2 * self.channel_roof > self.depth - 2 * SIDE_WALL:
             raise InputError("channel_roof", self.channel_roof,
                              f"a channel with its walls inside the depth {self.depth}")
+        if self.solid_form == "hu_washizu" and self.model != "fem":
+            raise InputError("solid_form", self.solid_form,
+                             "displacement with model=fsi (hu_washizu needs model=fem)")
         if self.hold_time > 0 and self.hold_time < self.time_step:
             raise InputError("hold_time", self.hold_time,
                              f"0 or at least one time step ({self.time_step:g} s)")
@@ -734,7 +742,7 @@ def build_problem(config: Config, mesh, steady: bool = False, air_as_solid: bool
     solves = GRAVITY_SOLVES if steady else 20 * round(config.t_end / config.time_step)
     return MonolithicProblem(mesh, order=config.order, fluid=fluid, solid=solid, bcs=bcs,
                              steady=steady, newton=newton, extension=config.extension,
-                             expected_solves=solves)
+                             expected_solves=solves, solid_form=config.solid_form)
 
 
 def tip_point(config: Config) -> tuple[float, ...]:

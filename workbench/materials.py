@@ -21,7 +21,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from ngsolve import CoefficientFunction, Det, Id, InnerProduct, Inv, OuterProduct, Trace, log
+from ngsolve import CoefficientFunction, Det, Id, InnerProduct, Inv, OuterProduct, Trace, log, sqrt
 
 from .kinematics import green_lagrange
 
@@ -35,6 +35,17 @@ def first_piola(material, F, E_active=None):
     """First Piola-Kirchhoff stress P = dW/dF, by symbolic differentiation."""
     Fv = F.MakeVariable()
     return material.energy(Fv, E_active).Diff(Fv)
+
+
+def strain_energy(material, E, E_active=None):
+    """W as a function of the Green-Lagrange strain ``E`` (a dim x dim CoefficientFunction).
+
+    The same energy as ``material.energy(F)`` at any F with F^T F = I + 2E
+    (every material here is frame-indifferent), for the Hu-Washizu solid form
+    (:mod:`workbench.problem`), where the strain is a field of its own.
+    """
+    dim = E.dims[0]
+    return material.energy_C(Id(dim) + 2 * E, E_active)
 
 
 def _active(F, E_active):
@@ -67,8 +78,18 @@ class StVenantKirchhoff(_Isotropic):
     """St. Venant-Kirchhoff: W = mu E:E + lambda/2 tr(E)^2."""
 
     def energy(self, F, E_active=None):
-        E = _active(F, E_active)
+        return self._of_strain(_active(F, E_active))
+
+    def energy_C(self, C, E_active=None):
+        return self._of_strain(_active_C(C, E_active))
+
+    def _of_strain(self, E):
         return self.mu * InnerProduct(E, E) + 0.5 * self.lam * Trace(E) ** 2
+
+
+def _active_C(C, E_active):
+    E = 0.5 * (C - Id(C.dims[0]))
+    return E if E_active is None else E - E_active
 
 
 def _invariants(F, E_active):
@@ -83,12 +104,26 @@ def _invariants(F, E_active):
     return Trace(C) + (3 - dim), Det(Fe)
 
 
+def _invariants_C(C, E_active):
+    """(I1, J) as :func:`_invariants`, from the right Cauchy-Green tensor C (J = sqrt det C)."""
+    dim = C.dims[0]
+    if E_active is not None:
+        Fa_inv = Inv(Id(dim) + E_active)
+        C = Fa_inv.trans * C * Fa_inv
+    return Trace(C) + (3 - dim), sqrt(Det(C))
+
+
 @dataclass(frozen=True)
 class NeoHooke(_Isotropic):
     """Compressible Neo-Hooke: W = mu/2 (I1 - 3) - mu ln J + lambda/2 (ln J)^2."""
 
     def energy(self, F, E_active=None):
-        I1, J = _invariants(F, E_active)
+        return self._of_invariants(*_invariants(F, E_active))
+
+    def energy_C(self, C, E_active=None):
+        return self._of_invariants(*_invariants_C(C, E_active))
+
+    def _of_invariants(self, I1, J):
         return 0.5 * self.mu * (I1 - 3) - self.mu * log(J) + 0.5 * self.lam * log(J) ** 2
 
 
@@ -108,7 +143,12 @@ class Yeoh:
     rho: float = 0.0
 
     def energy(self, F, E_active=None):
-        I1, J = _invariants(F, E_active)
+        return self._of_invariants(*_invariants(F, E_active))
+
+    def energy_C(self, C, E_active=None):
+        return self._of_invariants(*_invariants_C(C, E_active))
+
+    def _of_invariants(self, I1, J):
         x = J ** (-2.0 / 3.0) * I1 - 3
         return self.c1 * x + self.c2 * x**2 + self.c3 * x**3 + 0.5 * self.kappa * (J - 1) ** 2
 
@@ -150,8 +190,13 @@ class OrthotropicSVK:
         return cls(tuple(tuple(float(c) for c in row) for row in C), rho)
 
     def energy(self, F, E_active=None):
-        E = _active(F, E_active)
-        dim = F.dims[0]
+        return self._of_strain(_active(F, E_active))
+
+    def energy_C(self, C, E_active=None):
+        return self._of_strain(_active_C(C, E_active))
+
+    def _of_strain(self, E):
+        dim = E.dims[0]
         if dim == 2:
             e = [E[0, 0], E[1, 1], 2 * E[0, 1]]
         else:

@@ -129,9 +129,13 @@ class Newton:
     1.5e-8 m.  After :meth:`factorize`, ``a.mat`` holds ``D J``.
     """
 
-    def __init__(self, a, rhs, x, freedofs, solver: str, settings: NewtonSettings | None = None):
+    def __init__(self, a, rhs, x, freedofs, solver: str, settings: NewtonSettings | None = None,
+                 coupling=None):
         self.a, self.rhs, self.x = a, rhs, x
         self.freedofs = freedofs
+        # a form assembled with condense=True: its matrix is the Schur complement on the
+        # coupling dofs; the element-interior unknowns are recovered after each solve
+        self.coupling = coupling
         self.solver = solver
         self.settings = settings or NewtonSettings()
         self.inv = None  # the factorisation the iteration uses; None: refresh first
@@ -148,6 +152,8 @@ class Newton:
         self._scaled = vec.CreateVector()
         self._row_scale = None  # D, one entry per row (1 for empty rows)
         self._lin_res = vec.CreateVector()
+        self._condensed_r = vec.CreateVector() if coupling is not None else None
+        self._proj_solve = Projector(coupling, True) if coupling is not None else self._proj
         self._refine: bool | None = None  # None: measure on the next solve
         self.refinement_steps = 0  # iterative-refinement steps taken, all solves
         self.total_factorizations = 0
@@ -182,7 +188,8 @@ class Newton:
                 and mat.nze == self._pattern[1]):
             self._factorization.Update()
         else:
-            self._factorization = factorize(mat, self.freedofs, self.solver)
+            dofs = self.freedofs if self.coupling is None else self.coupling
+            self._factorization = factorize(mat, dofs, self.solver)
             self._pattern = (mat, mat.nze)
         self.inv = self._factorization
         self._refine = None
@@ -217,18 +224,30 @@ class Newton:
         solve is accurate (Turek-Hron FSI3: 7e-11) no further product with the
         matrix is spent.
         """
+        if self.coupling is not None:  # condensed: solve for the coupling dofs, then recover
+            rc = self._condensed_r
+            rc.data = r
+            rc.data += self.a.harmonic_extension_trans * r
+            self._solve_scaled(rc, out)
+            out.data += self.a.harmonic_extension * out
+            out.data += self.a.inner_solve * r
+        else:
+            self._solve_scaled(r, out)
+
+    def _solve_scaled(self, r, out) -> None:
+        """``out = (D J)^-1 D r`` on the factorised dofs, refined where needed."""
         b = self._scaled
         b.FV().NumPy()[:] = self._row_scale * r.FV().NumPy()
         out.data = self.inv * b
         if self._refine is False:
             return
         res = self._lin_res
-        res.data = self._proj * b
+        res.data = self._proj_solve * b
         target = LINEAR_RTOL * Norm(res)
         previous = math.inf
         for _ in range(MAX_REFINEMENT):
             res.data = b - self.a.mat * out
-            res.data = self._proj * res
+            res.data = self._proj_solve * res
             size = Norm(res)
             if size <= target or size > 0.5 * previous:  # accurate, or refinement stagnates
                 break

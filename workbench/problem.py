@@ -10,7 +10,13 @@ needs:
   fluid, order k.
 
 A solid-only run has no ``p`` and no extension (and no ``v`` when steady); a
-fluid-only run has no ``d`` (the mesh map is the identity).
+fluid-only run has no ``d`` (the mesh map is the identity).  With the
+Hu-Washizu solid form (``solid_form="hu_washizu"``, solid-only runs) the
+solid carries two more fields, condensed out of every factorisation:
+
+* ``E`` Green-Lagrange strain and ``S`` second Piola-Kirchhoff stress,
+  symmetric, discontinuous, order k-1, on the solid only; the elastic energy
+  is ``W(E) + S : (E(d) - E)``.
 
 Time discretisation (theta scheme, ``theta = 1`` implicit Euler, ``1/2``
 Crank-Nicolson, ``1/2 + c dt`` shifted Crank-Nicolson): viscous, convective
@@ -30,16 +36,19 @@ from ngsolve import (
     CELL,
     ET,
     H1,
+    L2,
     VOL,
     BilinearForm,
     BitArray,
     CoefficientFunction,
     Compress,
     FESpace,
+    Grad,
     GridFunction,
     InnerProduct,
     IntegrationRule,
     LinearForm,
+    MatrixValued,
     NodeId,
     Parameter,
     Variation,
@@ -57,8 +66,9 @@ from . import solid as so
 from .compiling import compile_cf
 from .errors import DegenerateMesh
 from .extension import get_extension
-from .kinematics import MeshMap, area_vector, outward_normal
+from .kinematics import MeshMap, area_vector, green_lagrange, outward_normal
 from .linalg import direct_solver
+from .materials import strain_energy
 from .newton import Newton, NewtonSettings
 
 #: Weight (1/s) of the solid's "v = 0" row in steady solves, a typical 1/dt.
@@ -243,7 +253,18 @@ class MonolithicProblem:
     expected_solves:
         Newton iterations the run is expected to take in all (steps times
         iterations per step); only used when ``realcompile`` is ``None``.
+    solid_form:
+        ``"displacement"`` (default): the elastic energy W(F(d)).
+        ``"hu_washizu"`` (solid-only problems): strain and stress as fields
+        of their own (see the module docs), ``W(E) + S : (E(d) - E)``.  The
+        Newton iteration then updates the stress from the linearised strain:
+        a finite rotation of a slender body, linearised, no longer stretches
+        it in the next residual, so large rotations per step converge in a
+        few iterations.  The element fields are condensed out of the
+        factorised system.
     """
+
+    SOLID_FORMS = ("displacement", "hu_washizu")
 
     def __init__(self, mesh, *, order: int, fluid: fl.FluidModel | None = None,
                  solid: so.SolidModel | None = None, bcs: BoundaryConditions | None = None,
@@ -251,13 +272,18 @@ class MonolithicProblem:
                  mesh_motion: Callable[[Parameter], CoefficientFunction] | None = None,
                  newton: NewtonSettings | None = None, min_mesh_jacobian: float = 0.05,
                  solver: str | None = None, realcompile: bool | None = None,
-                 expected_solves: float = 0.0):
+                 expected_solves: float = 0.0, solid_form: str = "displacement"):
         if fluid is None and solid is None:
             raise ValueError("a problem needs a fluid, a solid or both")
         if order < 2:
             raise ValueError("Taylor-Hood needs order >= 2")
         if mesh_motion is not None and (solid is not None or steady):
             raise ValueError("a prescribed mesh motion is for unsteady fluid-only runs")
+        if solid_form not in self.SOLID_FORMS:
+            raise ValueError(f"solid_form {solid_form!r}: allowed {', '.join(self.SOLID_FORMS)}")
+        if solid_form == "hu_washizu" and (solid is None or fluid is not None):
+            raise ValueError("solid_form 'hu_washizu' is for solid-only problems")
+        self.hu_washizu = solid_form == "hu_washizu"
         self.mesh, self.order = mesh, order
         self.intorder = quadrature_order(order)  # of every integral (integration_rules)
         self.fluid, self.solid = fluid, solid
@@ -279,7 +305,10 @@ class MonolithicProblem:
         self.load = Parameter(1.0)  # continuation factor of the loads in steady solves
 
         self._build_spaces()
-        self.realcompile = (compiling.wanted(self.X.ndof * expected_solves)
+        # the work is counted on the factorised unknowns: the Hu-Washizu element fields
+        # triple the unknowns of a 2D solid, and its compilation takes twice as long
+        solved = self.X.FreeDofs(True).NumSet() if self.hu_washizu else self.X.ndof
+        self.realcompile = (compiling.wanted(solved * expected_solves)
                             if realcompile is None else realcompile)
         self.mesh_motion = mesh_motion
         if mesh_motion is not None:
@@ -298,7 +327,7 @@ class MonolithicProblem:
         self._extrapolating = False
         self._build_forms(get_extension(extension) if self.fsi else None)
         self.newton = Newton(self.a, self.b, self.gfu, self.X.FreeDofs(), self.solver,
-                             newton)
+                             newton, coupling=self.X.FreeDofs(True) if self.hu_washizu else None)
         self._build_force_probes()
         self._build_jacobian_probe()
         self._build_dirichlet_data()
@@ -332,6 +361,12 @@ class MonolithicProblem:
             spaces.append(VectorH1(mesh, order=k, dirichlet=bcs.displacement_dirichlet,
                                    **normal))
             self.fields.append("d")
+        if self.hu_washizu:
+            solid = mesh.Materials(self.solid.region)
+            for name in ("E", "S"):
+                spaces.append(Compress(MatrixValued(L2(mesh, order=k - 1, definedon=solid),
+                                                    dim=self.dim, symmetric=True)))
+                self.fields.append(name)
         self.X = FESpace(spaces)
 
     @property
@@ -436,7 +471,7 @@ class MonolithicProblem:
                 Ea = act(self.time) if act is not None else None
                 if self.steady:
                     if self.has_v:
-                        a.add(rs, so.stress_power(mat, d, mw, Ea))
+                        a.add(rs, self._stress_power(mat, trial, test, mw, Ea))
                         # the solid is at rest; weighted like the unsteady kinematic row
                         # (1/dt) so the mesh extension cannot perturb the interface
                         a.add(rs, STEADY_KINEMATIC_WEIGHT * InnerProduct(v, zt))
@@ -445,7 +480,7 @@ class MonolithicProblem:
                         # energy's variation: assembled from the energy, about five
                         # times faster than P(F) : grad w with P by symbolic
                         # differentiation (Yeoh, P2 tets, measured)
-                        energies.add(rs, so.stored_energy(mat, d, Ea))
+                        energies.add(rs, self._stored_energy(mat, trial, Ea))
                     if g is not None:
                         b.add(rs, -self.load * so.body_force(mat, g(self.time), mw))
                 else:
@@ -453,10 +488,10 @@ class MonolithicProblem:
                     a.add(rs, mat.rho * InnerProduct(v - v0, mw) / dt
                           + InnerProduct((d - d0) / dt - th * v, kw))
                     if self.solid_rows_swapped:  # the stress power is the energy's variation
-                        energies.add(rs, th * so.stored_energy(mat, d, Ea))
+                        energies.add(rs, th * self._stored_energy(mat, trial, Ea))
                     else:
-                        a.add(rs, th * so.stress_power(mat, d, mw, Ea))
-                    b.add(rs, (1 - th) * so.stress_power(mat, d0, mw, Ea0)
+                        a.add(rs, th * self._stress_power(mat, trial, test, mw, Ea))
+                    b.add(rs, (1 - th) * self._stress_power(mat, old, None, mw, Ea0)
                           - (1 - th) * InnerProduct(v0, kw))
                     if g is not None:
                         b.add(rs, -(th * so.body_force(mat, g(self.time), mw)
@@ -478,7 +513,8 @@ class MonolithicProblem:
                     b.add(region, -(th * f + (1 - th) * prev[region]))
 
         real, mesh, q = self.realcompile, self.mesh, self.intorder
-        self.a = a_s.into(a.into(energies.into(BilinearForm(self.X), mesh, q, real),
+        form = BilinearForm(self.X, condense=self.hu_washizu)
+        self.a = a_s.into(a.into(energies.into(form, mesh, q, real),
                                  mesh, q, real, 1), mesh, q, real, 1)
         self.b = b_s.into(b.into(LinearForm(self.X), mesh, q, real, 0), mesh, q, real, 0)
         self.force_form = (af_s.into(af.into(BilinearForm(self.X), mesh, q, real, 0),
@@ -488,6 +524,32 @@ class MonolithicProblem:
             self.contact = so.ContactTerms(self.mesh, self.solid.contact, self.solid.ties,
                                            self.solid.region, d, mw, self.a,
                                            self.component("d"))
+
+    def _stored_energy(self, mat, fields, Ea):
+        """The solid's elastic energy density: W(F(d)), or W(E) + S : (E(d) - E)."""
+        d = fields["d"]
+        if not self.hu_washizu:
+            return so.stored_energy(mat, d, Ea)
+        E, S = fields["E"], fields["S"]
+        return strain_energy(mat, E, Ea) + InnerProduct(
+            S, green_lagrange(so.deformation_gradient(d)) - E)
+
+    def _stress_power(self, mat, fields, test, mw, Ea):
+        """The elastic term tested with ``mw``: P(F(d)) : grad mw, or with the Hu-Washizu
+        fields S : dE(d)[mw] and (with ``test``, the new level) the strain's and the
+        stress's own rows."""
+        d = fields["d"]
+        if not self.hu_washizu:
+            return so.stress_power(mat, d, mw, Ea)
+        E, S = fields["E"], fields["S"]
+        F = so.deformation_gradient(d)
+        term = InnerProduct(S, F.trans * Grad(mw))  # S symmetric: S : sym(F^T grad w)
+        if test is None:
+            return term
+        Ev = (1.0 * E).MakeVariable()  # every entry independent: dW/dE is then S(E)
+        dW = strain_energy(mat, Ev, Ea).Diff(Ev)
+        return (term + InnerProduct(dW - S, test["E"])
+                + InnerProduct(green_lagrange(F) - E, test["S"]))
 
     def _solid_rows_swapped(self) -> bool:
         """Whether the solid's momentum is tested with d's test function, the kinematic

@@ -1,0 +1,91 @@
+"""The Hu-Washizu solid form: strain and stress as condensed element fields.
+
+It converges to the same solution as the displacement form as the mesh is
+refined, takes far fewer Newton iterations where a slender body rotates, and its
+two assembly paths (energy variation, explicit rows) are the same equations.
+"""
+
+import pytest
+from netgen.occ import OCCGeometry, Rectangle, X
+from ngsolve import Mesh
+
+from workbench.materials import Yeoh
+from workbench.problem import BoundaryConditions, MonolithicProblem
+from workbench.solid import SolidModel
+from workbench.timestepping import SolveLog, TimeLoop, solve_steady
+
+SILICONE_LIKE = Yeoh(3e3, 5e2, kappa=3e5, rho=1.0)
+
+
+def _mesh(h):
+    r = Rectangle(1.0, 0.1).Face()
+    r.edges.Min(X).name = "clamp"
+    mesh = Mesh(OCCGeometry(r, dim=2).GenerateMesh(maxh=h))
+    mesh.Curve(2)
+    return mesh
+
+
+def _hanging_beam(mesh, form, steady, velocity_dirichlet="clamp"):
+    """A soft clamped beam sagging under its weight: tip rotation about 30 degrees."""
+    solid = SolidModel({"default": SILICONE_LIKE}, body_force=(0.0, -40.0))
+    bcs = BoundaryConditions(displacement_dirichlet="clamp",
+                             velocity_dirichlet=velocity_dirichlet)
+    return MonolithicProblem(mesh, order=2, solid=solid, bcs=bcs, steady=steady,
+                             solid_form=form)
+
+
+def _tip(problem):
+    return problem.component("d")(problem.mesh(1.0, 0.05))
+
+
+def test_hu_washizu_and_displacement_forms_converge_together():
+    gaps = []
+    for h in (0.05, 0.025):
+        mesh = _mesh(h)
+        tips = []
+        for form in ("displacement", "hu_washizu"):
+            problem = _hanging_beam(mesh, form, steady=True)
+            solve_steady(problem, SolveLog(), grow=True)
+            tips.append(_tip(problem)[1])
+        gaps.append(abs(tips[0] - tips[1]) / abs(tips[0]))
+    assert gaps[1] < 0.5 * gaps[0] and gaps[1] < 1e-3, gaps  # measured 1.0e-3, 2.7e-4
+
+
+def test_hu_washizu_needs_fewer_newton_iterations_and_factorisations():
+    mesh = _mesh(0.05)
+    logs = {}
+    for form in ("displacement", "hu_washizu"):
+        logs[form] = log = SolveLog()
+        solve_steady(_hanging_beam(mesh, form, steady=True), log, grow=True)
+    disp, hw = logs["displacement"], logs["hu_washizu"]
+    # measured: 25 iterations and 22 factorisations against 11 and 2
+    assert hw.newton_iterations < 0.6 * disp.newton_iterations
+    assert hw.factorizations < 0.5 * disp.factorizations
+
+
+def test_hu_washizu_energy_and_explicit_rows_give_the_same_trajectory(monkeypatch):
+    """Unsteady: the swapped rows assemble the energy's variation; with the swap turned
+    off the same problem assembles the explicit momentum, strain and stress rows."""
+    mesh = _mesh(0.05)
+    tips = {}
+    for swapped in (True, False):
+        if not swapped:
+            monkeypatch.setattr(MonolithicProblem, "_solid_rows_swapped", lambda self: False)
+        problem = _hanging_beam(mesh, "hu_washizu", steady=False)
+        assert problem.solid_rows_swapped == swapped
+        TimeLoop(dt=0.02, t_end=0.1, scheme="implicit_euler").run(problem, lambda s, t: None)
+        tips[swapped] = _tip(problem)
+    assert tips[True][0] == pytest.approx(tips[False][0], rel=1e-7)
+    assert tips[True][1] == pytest.approx(tips[False][1], rel=1e-7)
+
+
+def test_hu_washizu_is_refused_with_a_fluid():
+    from workbench.fluid import FluidModel
+
+    with pytest.raises(ValueError, match="solid-only"):
+        MonolithicProblem(_mesh(0.1), order=2, fluid=FluidModel(rho=1.0, nu=1.0),
+                          solid=SolidModel({"default": SILICONE_LIKE}),
+                          solid_form="hu_washizu")
+    with pytest.raises(ValueError, match="solid_form"):
+        MonolithicProblem(_mesh(0.1), order=2, solid=SolidModel({"default": SILICONE_LIKE}),
+                          solid_form="mixed")
