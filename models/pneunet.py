@@ -241,7 +241,7 @@ class Config:
     solid_form: str = param("displacement", "", "the silicone's finite-element form: "
                             "displacement, or hu_washizu (strain and stress as element "
                             "fields: far fewer Newton iterations under the section's large "
-                            "rotations; model=fem only)",
+                            "rotations)",
                             choices=("displacement", "hu_washizu"))
     newton_rtol: float = param(1e-8, "", "Newton tolerance: residual reduction per solve",
                                min=0.0, min_exclusive=True, max=1e-2)
@@ -290,9 +290,6 @@ class Config:
         if self.dim == 3 and CHANNEL + 2 * self.channel_roof > self.depth - 2 * SIDE_WALL:
             raise InputError("channel_roof", self.channel_roof,
                              f"a channel with its walls inside the depth {self.depth}")
-        if self.solid_form == "hu_washizu" and self.model != "fem":
-            raise InputError("solid_form", self.solid_form,
-                             "displacement with model=fsi (hu_washizu needs model=fem)")
         if self.hold_time > 0 and self.hold_time < self.time_step:
             raise InputError("hold_time", self.hold_time,
                              f"0 or at least one time step ({self.time_step:g} s)")
@@ -817,8 +814,12 @@ def _copy_state(src, dst) -> None:
     """Copy the fields the two problems share (same mesh, same spaces)."""
     for name in dst.fields:
         a, b = src.component(name), dst.component(name)
-        if a is not None:
+        if a is None:
+            continue
+        if len(a.vec) == len(b.vec):
             b.vec.data = a.vec
+        else:  # element fields of the Hu-Washizu form on fewer regions (no ersatz air)
+            b.Set(a)
 
 
 def run(config: Config, progress=None, out_dir=None):

@@ -79,12 +79,29 @@ def test_hu_washizu_energy_and_explicit_rows_give_the_same_trajectory(monkeypatc
     assert tips[True][1] == pytest.approx(tips[False][1], rel=1e-7)
 
 
-def test_hu_washizu_is_refused_with_a_fluid():
+def test_hu_washizu_in_a_coupled_run_agrees_with_its_fem_baseline():
+    """The PneuNets chamber with the air (its solid momentum shares the velocity's test
+    function with the air; the static step's ersatz air carries the fields too) and the
+    uniform-pressure baseline, both in the mixed form, at a slow ramp."""
+    from models import get_scene
+
+    scene = get_scene("pneunet")
+    runs = {}
+    for model in ("fsi", "fem"):
+        config = scene.make_config({"variant": "chamber2d", "model": model, "ramp_time": 1.0,
+                                    "steps": 4, "solid_form": "hu_washizu", "order": 2,
+                                    "h": 0.001, "h_air": 0.002})
+        runs[model] = scene.run(config).quantities
+    for key in ("tip_dx", "tip_dy", "wall_outward"):
+        assert runs["fsi"][key] == pytest.approx(runs["fem"][key], rel=2e-3), key
+    assert runs["fsi"]["tip_dy"] > 1e-4  # the chamber's top corner rises
+
+
+def test_hu_washizu_needs_a_solid_and_a_known_name():
     from workbench.fluid import FluidModel
 
-    with pytest.raises(ValueError, match="solid-only"):
+    with pytest.raises(ValueError, match="needs a solid"):
         MonolithicProblem(_mesh(0.1), order=2, fluid=FluidModel(rho=1.0, nu=1.0),
-                          solid=SolidModel({"default": SILICONE_LIKE}),
                           solid_form="hu_washizu")
     with pytest.raises(ValueError, match="solid_form"):
         MonolithicProblem(_mesh(0.1), order=2, solid=SolidModel({"default": SILICONE_LIKE}),

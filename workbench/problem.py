@@ -11,7 +11,7 @@ needs:
 
 A solid-only run has no ``p`` and no extension (and no ``v`` when steady); a
 fluid-only run has no ``d`` (the mesh map is the identity).  With the
-Hu-Washizu solid form (``solid_form="hu_washizu"``, solid-only runs) the
+Hu-Washizu solid form (``solid_form="hu_washizu"``) the
 solid carries two more fields, condensed out of every factorisation:
 
 * ``E`` Green-Lagrange strain and ``S`` second Piola-Kirchhoff stress,
@@ -255,7 +255,7 @@ class MonolithicProblem:
         iterations per step); only used when ``realcompile`` is ``None``.
     solid_form:
         ``"displacement"`` (default): the elastic energy W(F(d)).
-        ``"hu_washizu"`` (solid-only problems): strain and stress as fields
+        ``"hu_washizu"``: strain and stress as fields
         of their own (see the module docs), ``W(E) + S : (E(d) - E)``.  The
         Newton iteration then updates the stress from the linearised strain:
         a finite rotation of a slender body, linearised, no longer stretches
@@ -281,8 +281,8 @@ class MonolithicProblem:
             raise ValueError("a prescribed mesh motion is for unsteady fluid-only runs")
         if solid_form not in self.SOLID_FORMS:
             raise ValueError(f"solid_form {solid_form!r}: allowed {', '.join(self.SOLID_FORMS)}")
-        if solid_form == "hu_washizu" and (solid is None or fluid is not None):
-            raise ValueError("solid_form 'hu_washizu' is for solid-only problems")
+        if solid_form == "hu_washizu" and solid is None:
+            raise ValueError("solid_form 'hu_washizu' needs a solid")
         self.hu_washizu = solid_form == "hu_washizu"
         self.mesh, self.order = mesh, order
         self.intorder = quadrature_order(order)  # of every integral (integration_rules)
