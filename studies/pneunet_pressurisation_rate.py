@@ -14,8 +14,9 @@ headline quantities, wall time, ndof), ``runs/<model>_t<ramp>.h5``,
 solid, FEM dashed), ``pressure_differences.png`` (dP_ave, dP_first, dP_last
 against time over the ramp) and ``verdict.json``: per rate the largest
 difference between the FSI and FEM tip trajectories relative to the tip
-travel, and whether the FEM baseline is good enough (``--tolerance``,
-default 1 %).
+travel, the distance at the peak, and whether the FEM baseline is good
+enough (``--tolerance``, default 1 %; no verdict, ``null``, where a run
+stopped before the peak).
 """
 
 from __future__ import annotations
@@ -97,12 +98,20 @@ def verdict(rows: list[dict], out: Path, rates, tolerance: float) -> list[dict]:
         entry = {"ramp_time": ramp}
         if fsi is not None and fem is not None:
             rel = tip_difference(fsi, fem)
-            entry.update(tip_difference_rel=rel,
-                         fem_good_enough=rel is not None and rel <= tolerance,
+            reached = float(min(fsi["inlet_pressure"][-1], fem["inlet_pressure"][-1]))
+            peak = float(max(fsi["inlet_pressure"].max(), fem["inlet_pressure"].max()))
+            complete = reached >= peak * (1 - 1e-9) and len(fsi["time"]) == len(fem["time"])
+            n = min(len(fsi["time"]), len(fem["time"]))
+            at_end = float(np.hypot(fsi["tip_dx"][n - 1] - fem["tip_dx"][n - 1],
+                                    fsi["tip_dy"][n - 1] - fem["tip_dy"][n - 1]))
+            # a run that stopped before the peak leaves no verdict: its partial
+            # trajectory covers only the start of the ramp
+            entry.update(tip_difference_rel=rel, tip_difference_at_end=at_end,
+                         fem_good_enough=(rel is not None and rel <= tolerance)
+                         if complete else None,
                          dP_first_max=float(np.max(fsi["dP_first"])),
                          dP_last_max=float(np.max(fsi["dP_last"])),
-                         pressure_reached=float(min(fsi["inlet_pressure"][-1],
-                                                    fem["inlet_pressure"][-1])))
+                         pressure_reached=reached)
         result.append(entry)
     (out / "verdict.json").write_text(json.dumps({"tolerance": tolerance, "rates": result},
                                                  indent=1))
@@ -169,10 +178,18 @@ def print_table(rows: list[dict], verdicts: list[dict], out=sys.stdout) -> None:
               f"{value(r, 'dP_last_max'):>11.4g} {r.get('status', ''):>10} "
               f"{value(r, 'wall_time_s'):>7.1f}", file=out)
     for v in verdicts:
-        if "tip_difference_rel" in v:
-            print(f"ramp {v['ramp_time']:g} s: FSI-FEM tip difference "
-                  f"{100 * v['tip_difference_rel']:.3g} % of the tip travel -> FEM baseline "
-                  f"{'good enough' if v['fem_good_enough'] else 'NOT good enough'}", file=out)
+        if "tip_difference_rel" not in v:
+            continue
+        if v["fem_good_enough"] is None:
+            print(f"ramp {v['ramp_time']:g} s: a run stopped at "
+                  f"{v['pressure_reached'] / 1e3:.3g} kPa -> no verdict (FSI-FEM tip "
+                  f"difference {100 * v['tip_difference_rel']:.3g} % of the travel up to "
+                  "there)", file=out)
+            continue
+        print(f"ramp {v['ramp_time']:g} s: FSI-FEM tip difference "
+              f"{100 * v['tip_difference_rel']:.3g} % of the tip travel (at the peak "
+              f"{1e3 * v['tip_difference_at_end']:.3g} mm) -> FEM baseline "
+              f"{'good enough' if v['fem_good_enough'] else 'NOT good enough'}", file=out)
 
 
 def main(argv=None) -> int:

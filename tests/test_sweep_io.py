@@ -2,6 +2,8 @@
 
 import json
 
+import pytest
+
 from studies.sweep_io import run_through_service, write_table
 from workbench.result import Result
 
@@ -32,3 +34,27 @@ def test_the_coarse_fish_sweep_rejects_bad_input_before_any_run(tmp_path, capsys
     err = capsys.readouterr().err
     assert "cycles" in err and "0.5" in err
     assert not (tmp_path / "table.csv").exists()
+
+
+def test_pressurisation_verdict_needs_both_runs_at_the_peak(tmp_path):
+    """A run that stopped before the peak pressure leaves no verdict (its partial
+    trajectory covers only the start of the ramp); complete runs get one."""
+    import numpy as np
+
+    from studies.pneunet_pressurisation_rate import run_name, verdict
+
+    t = np.linspace(0.0, 1.0, 11)
+    fem = {"time": t, "inlet_pressure": 5e4 * t, "tip_dx": -0.1 * t, "tip_dy": 0.0 * t,
+           "dP_first": 0.0 * t, "dP_last": 0.0 * t}
+    close = {**fem, "tip_dx": -0.1 * t - 2e-4 * t, "dP_first": 1.0 + t, "dP_last": 2.0 + t}
+    stopped = {k: v[:3] for k, v in close.items()}
+    for ramp, fsi in ((1.0, close), (0.5, stopped)):
+        for model, series in (("fsi", fsi), ("fem", fem)):
+            Result(scene="pneunet", params={}, series=series).to_hdf5(
+                tmp_path / "runs" / f"{run_name(model, ramp)}.h5")
+    full, partial = verdict([], tmp_path, [1.0, 0.5], tolerance=0.01)
+    assert full["fem_good_enough"] is True and full["tip_difference_rel"] == pytest.approx(2e-3)
+    assert full["tip_difference_at_end"] == pytest.approx(2e-4)
+    assert partial["fem_good_enough"] is None and partial["pressure_reached"] == 1e4
+    written = json.loads((tmp_path / "verdict.json").read_text())["rates"]
+    assert written[1]["fem_good_enough"] is None
