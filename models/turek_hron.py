@@ -113,6 +113,9 @@ class Config:
                                     min=0.0, min_exclusive=True, max=0.1)
     newton_max_iterations: int = param(25, "", "Newton iteration limit per solve", min=1,
                                        max=1000)
+    newton_secant_pairs: int = param(0, "", "secant pairs that accelerate the iterations "
+                                     "on a kept Jacobian (Anderson); 0: plain chord "
+                                     "iterations", min=0, max=50)
     rho_s: float = param(0.0, "kg/m^3", "solid density; 0 keeps the case's value", min=0.0)
     mu_s: float = param(0.0, "Pa", "solid shear modulus; 0 keeps the case's value", min=0.0)
     nu_s: float = param(0.0, "", "solid Poisson ratio; 0 keeps the case's value", min=0.0,
@@ -258,7 +261,8 @@ def build(config: Config):
             velocity={"inlet": _inflow(c.U, c.steady, config.ramp_time)},
             forces={"body": "cylinder|interface"})
     newton = NewtonSettings(rtol=config.newton_rtol, step_rtol=config.newton_step_rtol,
-                            max_iterations=config.newton_max_iterations)
+                            max_iterations=config.newton_max_iterations,
+                            secant_pairs=config.newton_secant_pairs)
     # Newton iterations expected: a steady solve about ten, a time step about two
     solves = 10 if c.steady else 2 * round(config.t_end / config.time_step)
     problem = MonolithicProblem(mesh, order=config.k, fluid=fluid, solid=solid, bcs=bcs,

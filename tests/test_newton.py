@@ -181,21 +181,25 @@ def test_a_solve_that_stalls_far_below_its_start_stops_there(stall_rtol):
     assert newton.residual_norm() == pytest.approx(stats.residuals[-1], rel=1e-6)
 
 
-def _load_path(refresh_cost, clock=None, monkeypatch=None):
-    """Iterations, refreshes and residuals of a sequence of solves that keep the Jacobian."""
-    import workbench.newton as nw
-
-    if clock is not None:
-        monkeypatch.setattr(nw, "perf_counter", clock)
-    mesh = Mesh(unit_square.GenerateMesh(maxh=0.1))
+def _cubic_diffusion(maxh: float, settings: NewtonSettings):
+    """The Newton solver of -lap u + 200 u^3 = load on the unit square, and its load."""
+    mesh = Mesh(unit_square.GenerateMesh(maxh=maxh))
     V = H1(mesh, order=2, dirichlet=".*")
     u, v = V.TnT()
     load = Parameter(0.0)
     a = BilinearForm(V)
     a += (grad(u) * grad(v) + 200 * u**3 * v - load * v) * dx
     gf = GridFunction(V)
-    newton = Newton(a, None, gf, V.FreeDofs(), "umfpack",
-                    NewtonSettings(refresh_cost=refresh_cost))
+    return Newton(a, None, gf, V.FreeDofs(), "umfpack", settings), load, gf
+
+
+def _load_path(refresh_cost, clock=None, monkeypatch=None):
+    """Iterations, refreshes and residuals of a sequence of solves that keep the Jacobian."""
+    import workbench.newton as nw
+
+    if clock is not None:
+        monkeypatch.setattr(nw, "perf_counter", clock)
+    newton, load, _ = _cubic_diffusion(0.1, NewtonSettings(refresh_cost=refresh_cost))
     path = []
     for k in range(1, 9):
         load.Set(10.0 * k)
@@ -280,3 +284,76 @@ def test_a_restart_that_fails_too_reports_both_histories(monkeypatch):
     assert err.residuals == [r0, 3.0 * r0]
     assert err.details["residuals_with_kept_jacobians"] == [r0, 2.0 * r0]
     assert "fresh Jacobian at every iteration" in str(err) and err.step == 7
+
+
+def _load_sequence(secant_pairs: int, maxh: float = 0.05):
+    """A nonlinear diffusion under a rising load, solved step by step on kept Jacobians."""
+    newton, load, gf = _cubic_diffusion(maxh, NewtonSettings(secant_pairs=secant_pairs))
+    iterations = factorizations = 0
+    for k in range(1, 31):
+        load.Set(2.0 * k)
+        stats = newton.solve(rtol=1e-6)
+        iterations += stats.iterations
+        factorizations += stats.factorizations
+    return gf.vec.FV().NumPy().copy(), iterations, factorizations, newton
+
+
+def test_secant_pairs_accelerate_the_kept_jacobian_to_the_same_solution():
+    """Anderson acceleration of the chord iteration: the same converged states with far
+    fewer iterations and no more refreshes."""
+    plain, it_plain, fact_plain, _ = _load_sequence(0)
+    fast, it_fast, fact_fast, newton = _load_sequence(5)
+    assert it_fast < 0.7 * it_plain, (it_fast, it_plain)
+    assert fact_fast <= fact_plain
+    assert len(newton.secant) > 0  # the pairs outlive the solves of the sequence
+    assert np.linalg.norm(fast - plain) <= 1e-5 * np.linalg.norm(plain)
+
+
+def test_secant_step_recovers_a_linear_residual_exactly():
+    """With pairs of a linear residual R(x) = A x - b spanning the space, the secant step
+    on a wrong factorisation (of 2 A) is the exact solution: one step from anywhere."""
+    from workbench.newton import SecantHistory
+
+    mesh = Mesh(unit_square.GenerateMesh(maxh=0.4))
+    V = H1(mesh, order=1, dirichlet=".*")
+    free = V.FreeDofs()
+    n = sum(free)
+    rng = np.random.default_rng(3)
+    idx = np.flatnonzero(np.array(list(free)))
+    A = rng.standard_normal((n, n)) + 4 * n * np.eye(n)
+    b = rng.standard_normal(n)
+    J0_inv = np.linalg.inv(2 * A)
+    history = SecantHistory(n, free)
+
+    def vec(values):
+        g = GridFunction(V).vec
+        g.FV().NumPy()[:] = 0.0
+        g.FV().NumPy()[idx] = values
+        return g
+
+    x0 = rng.standard_normal(n)
+    for _ in range(n):
+        x1 = rng.standard_normal(n)
+        history.add(vec(x1), vec(x0), vec(J0_inv @ (A @ x1 - b)), vec(J0_inv @ (A @ x0 - b)))
+        x0 = x1
+    out = GridFunction(V).vec
+    assert history.apply(vec(J0_inv @ (A @ x0 - b)), out)
+    x_new = x0 - out.FV().NumPy()[idx]
+    assert np.linalg.norm(A @ x_new - b) <= 1e-8 * np.linalg.norm(b)
+
+
+def test_a_failing_secant_step_falls_back_to_the_chord_step(monkeypatch):
+    """A secant step that the monotonicity test rejects is retried as the plain step;
+    the solves converge as without acceleration."""
+    from workbench.newton import SecantHistory
+
+    def wrong_way(self, g, out):  # a step away from the solution
+        if not self._dx:
+            return False
+        out.data = -3.0 * g
+        return True
+
+    monkeypatch.setattr(SecantHistory, "apply", wrong_way)
+    plain, *_ = _load_sequence(0, maxh=0.1)
+    spoiled, *_ = _load_sequence(5, maxh=0.1)
+    assert np.linalg.norm(spoiled - plain) <= 1e-5 * np.linalg.norm(plain)

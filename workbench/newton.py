@@ -90,6 +90,7 @@ class NewtonSettings:
     min_damping: float = 1.0 / 64
     refresh: str = "cost"
     refresh_cost: float | None = 20.0
+    secant_pairs: int = 0
     floor_rtol: float = 1e-10
     stall_rtol: float = 1e-6
 
@@ -146,6 +147,9 @@ class Newton:
         self._r = vec.CreateVector()
         self._du = vec.CreateVector()
         self._du_bar = vec.CreateVector()
+        self._g = vec.CreateVector()
+        self._accelerated = False
+        self.secant = SecantHistory(self.settings.secant_pairs, freedofs)
         self._x0 = vec.CreateVector()
         self._start = vec.CreateVector()  # a solve's start, for its restart
         self._tmp = vec.CreateVector()
@@ -192,6 +196,7 @@ class Newton:
             self._factorization = factorize(mat, dofs, self.solver)
             self._pattern = (mat, mat.nze)
         self.inv = self._factorization
+        self.secant.clear()
         self._refine = None
         self.total_factorizations += 1
         self.seconds_factorize = _mean(self.seconds_factorize, perf_counter() - t0)
@@ -309,6 +314,7 @@ class Newton:
         so the next factorisation starts from scratch.
         """
         self.inv = None
+        self.secant.clear()
         if pattern:
             self._factorization = self._pattern = None
 
@@ -367,21 +373,28 @@ class Newton:
     def _iterate(self, stats: NewtonStats, res: float, target: float, reuse: bool,
                  time: float, step: int) -> None:
         """The damped iteration from the current iterate (residual ``res`` in ``self._r``);
-        ``reuse``: keep factorisations by the refresh rule, else refresh every iteration."""
+        ``reuse``: keep factorisations by the refresh rule, else refresh every iteration.
+
+        ``self._g`` is the simplified correction ``J^-1 R`` at the iterate (the
+        level function of the monotonicity test), ``self._du`` the step taken
+        from it: ``g`` itself, or on a kept Jacobian the secant-accelerated
+        step (see :class:`SecantHistory`)."""
         s = self.settings
         self._kept_used = False
         fresh = False
         if self.inv is None or not reuse:
             self._factor(stats)
             fresh = True
-        self.apply_inverse(self._r, self._du)
+        g, g_new = self._g, self._du_bar
+        self.apply_inverse(self._r, g)
+        self._direction(g, accelerate=reuse)
         omega = 1.0
         while res > target:
             if stats.iterations >= s.max_iterations:
                 raise NewtonDivergence(f"no convergence in {s.max_iterations} iterations",
                                        time=time, step=step, residuals=stats.residuals)
-            norm_du = Norm(self._du)
-            if norm_du <= s.utol * Norm(self.x.vec):
+            norm_g = Norm(g)
+            if Norm(self._du) <= s.utol * Norm(self.x.vec):
                 break  # the correction is at round-off: the residual is its noise floor
             stats.iterations += 1
             self._x0.data = self.x.vec
@@ -393,19 +406,24 @@ class Newton:
                     contraction = 0.0
                     break
                 if math.isfinite(new):
-                    self.apply_inverse(self._r, self._du_bar)
+                    self.apply_inverse(self._r, g_new)
                     self.seconds_iteration = _mean(self.seconds_iteration,
                                                    perf_counter() - t_it)
-                    contraction = Norm(self._du_bar) / max(norm_du, 1e-300)
+                    contraction = Norm(g_new) / max(norm_g, 1e-300)
                     if contraction < 1 - omega / 4:
                         break
+                if self._accelerated:  # the secant step failed: the plain one first
+                    self.secant.clear()
+                    self._direction(g, accelerate=False)
+                    continue
                 if not fresh:  # an old Jacobian: refresh it at the last accepted iterate
                     self.x.vec.data = self._x0
                     self.residual_norm()
                     self._factor(stats)
                     fresh = True
-                    self.apply_inverse(self._r, self._du)
-                    norm_du = Norm(self._du)
+                    self.apply_inverse(self._r, g)
+                    self._direction(g, accelerate=False)
+                    norm_g = Norm(g)
                     continue
                 omega *= 0.5
                 if omega < s.min_damping:
@@ -425,14 +443,25 @@ class Newton:
             omega = min(1.0, 2 * omega)
             if res <= target:
                 break
+            if reuse:  # a secant pair of the kept factorisation
+                self.secant.add(self.x.vec, self._x0, g_new, g)
             if not reuse or self._should_refresh(contraction, res, target,
                                                  s.max_iterations - stats.iterations):
                 self._factor(stats)
                 fresh = True
-                self.apply_inverse(self._r, self._du)
+                self.apply_inverse(self._r, g)
+                self._direction(g, accelerate=False)
             else:
                 fresh = False
-                self._du.data = self._du_bar
+                g.data = g_new
+                self._direction(g, accelerate=True)
+
+    def _direction(self, g, accelerate: bool) -> None:
+        """The step ``self._du`` from the simplified correction ``g``: ``g`` itself, or
+        (``accelerate``, a kept factorisation with secant pairs) the secant step."""
+        self._accelerated = accelerate and self.secant.apply(g, self._du)
+        if not self._accelerated:
+            self._du.data = g
 
     def _factor(self, stats: NewtonStats) -> None:
         self.factorize()
@@ -447,3 +476,73 @@ class Newton:
 def _mean(previous: float | None, value: float, weight: float = 0.2) -> float:
     """Running mean of a timing (exponential, so it follows a changing machine load)."""
     return value if previous is None else (1 - weight) * previous + weight * value
+
+
+class SecantHistory:
+    """Secant pairs of a kept factorisation: Anderson acceleration of the chord iteration.
+
+    On a kept Jacobian ``J0`` Newton's iteration is the fixed-point iteration
+    ``x <- x - g(x)``, ``g = J0^-1 R``, which contracts only linearly once the
+    state has moved away from where ``J0`` was assembled.  Each accepted step
+    gives a pair ``(dx, dg)`` of iterate and correction differences (a residual
+    and a solve that were spent anyway: no extra work).  From the last
+    ``size`` pairs the step is the least-squares secant step
+    ``du = g - dG c + dX c``, ``c = argmin |g - dG c|`` (Anderson's type-II
+    update; with exact pairs of a linear residual the exact Newton step on
+    their span).  The pairs do not depend on the load or the old time level
+    (constants of the residual cancel in the differences), so they are kept
+    across the solves of a time stepping until the factorisation changes:
+    the kept Jacobian is thus corrected by what the last steps measured, and
+    refreshed less often.  A step that fails the monotonicity test is
+    retried as the plain chord step, the pairs dropped.
+    """
+
+    #: pairs whose columns are this close to linearly dependent are left out
+    RCOND = 1e-10
+
+    def __init__(self, size: int, freedofs):
+        self.size = size
+        self._free = np.array(list(freedofs), dtype=bool) if size else None
+        self._dx: list[np.ndarray] = []
+        self._dg: list[np.ndarray] = []
+
+    def __len__(self) -> int:
+        return len(self._dx)
+
+    def clear(self) -> None:
+        self._dx.clear()
+        self._dg.clear()
+
+    def add(self, x, x0, g, g0) -> None:
+        """Store the pair ``(x - x0, g - g0)`` of two iterates (NGSolve vectors)."""
+        if not self.size:
+            return
+        free = self._free
+        dx_a = x.FV().NumPy()[free] - x0.FV().NumPy()[free]
+        dg_a = g.FV().NumPy()[free] - g0.FV().NumPy()[free]
+        if not (np.all(np.isfinite(dg_a)) and np.any(dg_a)):
+            return
+        self._dx.append(dx_a)
+        self._dg.append(dg_a)
+        if len(self._dx) > self.size:
+            del self._dx[0], self._dg[0]
+
+    def apply(self, g, out) -> bool:
+        """``out`` = the secant step from the correction ``g``; False (``out``
+        untouched) when there are no pairs."""
+        if not self._dx:
+            return False
+        free = self._free
+        g_a = g.FV().NumPy()[free]
+        dG = np.column_stack(self._dg)
+        scale = np.linalg.norm(dG, axis=0)
+        c, *_ = np.linalg.lstsq(dG / scale, g_a, rcond=self.RCOND)
+        c /= scale
+        step = g_a - dG @ c + np.column_stack(self._dx) @ c
+        if not np.all(np.isfinite(step)):
+            return False
+        arr = out.FV().NumPy()
+        arr[:] = 0.0
+        arr[free] = step
+        return True
+
