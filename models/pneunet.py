@@ -250,6 +250,9 @@ class Config:
                                     min_exclusive=True, max=0.1)
     newton_max_iterations: int = param(30, "", "Newton iteration limit per solve", min=1,
                                        max=1000)
+    newton_secant_pairs: int = param(0, "", "secant pairs that accelerate the iterations "
+                                     "on a kept Jacobian (Anderson); 0: plain chord "
+                                     "iterations", min=0, max=50)
     symmetry: bool = param(True, "", "full3d: model the half z <= depth/2 with the "
                            "mid-plane as a plane of symmetry (actuator, clamp, inlet, gravity "
                            "and pressure are mirror-symmetric about it); false meshes the "
@@ -733,7 +736,8 @@ def build_problem(config: Config, mesh, steady: bool = False, air_as_solid: bool
                              backflow="inlet" if fluid is not None else "",
                              symmetry={"symmetry": 2} if dim == 3 and config.symmetry else None)
     newton = NewtonSettings(rtol=config.newton_rtol, step_rtol=config.newton_step_rtol,
-                            max_iterations=config.newton_max_iterations)
+                            max_iterations=config.newton_max_iterations,
+                            secant_pairs=config.newton_secant_pairs)
     # Newton iterations expected (compiled integrands pay from about 5e6 unknown-iterations):
     # the eleven-chamber section's gravity step took 457, a time step about 20 (section2d)
     solves = GRAVITY_SOLVES if steady else 20 * round(config.t_end / config.time_step)
