@@ -118,7 +118,9 @@ def test_full3d_symmetry_plane_halves_the_actuator():
     for name in ("chamber1", "chamber2", "inlet", "clamp"):  # the inlet disk: curved cells
         a, b = (Integrate(1.0, m, definedon=m.Boundaries(name)) for m in (half, whole))
         assert a == pytest.approx(0.5 * b, rel=1e-4), name
-    problem = pn.build_problem(scene.make_config(base), half)
+    # one step: too short a run for compiling its integrands to pay (test_compiling's job)
+    problem = pn.build_problem(scene.make_config({**base, "steps": 1}), half)
+    assert not problem.realcompile
     D = problem.X.components[problem.fields.index("d")]
     d = GridFunction(D)
     d.Set(CoefficientFunction((1.0, 1.0, 1.0)))

@@ -89,9 +89,12 @@ def test_static_bending_matches_laminate_theory_and_is_antisymmetric():
 
 
 def test_3d_scene_in_vacuum_builds_and_takes_a_step():
+    # two cycles of 40 steps: too short a run for compiling its integrands to pay
+    # (test_compiling's job)
     config = make_config(rf.Config, {"dim": 3, "fluid": False, "order": 2,
-                                     "frequency": 10.0})
+                                     "frequency": 10.0, "cycles": 2.0, "steps_per_cycle": 40})
     mesh, problem = rf.build(config)
+    assert not problem.realcompile
     assert problem.fields == ["v", "d"]
     dt = config.time_step
     problem.begin_step(dt, dt, 0.5 + dt)
