@@ -133,7 +133,7 @@ import numpy as np
 
 from workbench.errors import InputError
 from workbench.extension import EXTENSIONS
-from workbench.params import as_dict, param
+from workbench.params import as_dict, param, secant_pairs_param
 from workbench.scene import Scene
 
 MM = 1e-3
@@ -250,9 +250,7 @@ class Config:
                                     min_exclusive=True, max=0.1)
     newton_max_iterations: int = param(30, "", "Newton iteration limit per solve", min=1,
                                        max=1000)
-    newton_secant_pairs: int = param(0, "", "secant pairs that accelerate the iterations "
-                                     "on a kept Jacobian (Anderson); 0: plain chord "
-                                     "iterations", min=0, max=50)
+    newton_secant_pairs: int = secant_pairs_param()
     symmetry: bool = param(True, "", "full3d: model the half z <= depth/2 with the "
                            "mid-plane as a plane of symmetry (actuator, clamp, inlet, gravity "
                            "and pressure are mirror-symmetric about it); false meshes the "

@@ -55,7 +55,7 @@ import numpy as np
 
 from workbench.errors import InputError
 from workbench.extension import EXTENSIONS
-from workbench.params import as_dict, param
+from workbench.params import as_dict, param, secant_pairs_param
 from workbench.scene import Scene
 
 MM = 1e-3
@@ -172,6 +172,7 @@ class Config:
                                     "this stiff laminate, and a loose tolerance leaves errors "
                                     "the next step cannot recover from)",
                                     min=0.0, min_exclusive=True, max=0.1)
+    newton_secant_pairs: int = secant_pairs_param()
     newton_reuse: bool = param(True, "", "reuse the factorised Jacobian across Newton "
                                "iterations and steps")
     vtk: bool = param(False, "", "write fields to VTK (.vtu + .pvd) in the output directory")
@@ -626,7 +627,8 @@ def build(config: Config):
         bcs = BoundaryConditions(velocity_dirichlet="clamp", displacement_dirichlet="clamp")
     newton = NewtonSettings(rtol=config.newton_rtol, step_rtol=config.newton_step_rtol,
                             max_iterations=config.newton_max_iterations,
-                            reuse=config.newton_reuse)
+                            reuse=config.newton_reuse,
+                            secant_pairs=config.newton_secant_pairs)
     # the stiff laminate takes about five Newton iterations per step (measured 3-8)
     solves = 5 * round(config.t_end / config.time_step)
     problem = MonolithicProblem(mesh, order=config.order, fluid=fluid, solid=solid, bcs=bcs,

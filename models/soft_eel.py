@@ -89,7 +89,7 @@ import numpy as np
 
 from workbench.errors import InputError
 from workbench.extension import EXTENSIONS
-from workbench.params import as_dict, param
+from workbench.params import as_dict, param, secant_pairs_param
 from workbench.scene import Scene
 
 SEGMENTS = 6
@@ -178,6 +178,7 @@ class Config:
                                     max=0.1)
     newton_max_iterations: int = param(25, "", "Newton iteration limit per solve", min=1,
                                        max=1000)
+    newton_secant_pairs: int = secant_pairs_param()
     extension: str = param("harmonic_meshdep", "", "mesh extension operator in the fluid",
                            choices=tuple(EXTENSIONS))
     smagorinsky: float = param(0.0, "", "Smagorinsky constant C_s of an eddy viscosity "
@@ -499,7 +500,8 @@ def build(c: Config, speed=None):
     else:
         bcs = BoundaryConditions(velocity_dirichlet="clamp", displacement_dirichlet="clamp")
     newton = NewtonSettings(rtol=c.newton_rtol, step_rtol=c.newton_step_rtol,
-                            max_iterations=c.newton_max_iterations)
+                            max_iterations=c.newton_max_iterations,
+                            secant_pairs=c.newton_secant_pairs)
     problem = MonolithicProblem(mesh, order=c.order, fluid=fluid, solid=solid, bcs=bcs,
                                 extension=c.extension, newton=newton)
     return mesh, problem, E

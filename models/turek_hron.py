@@ -27,7 +27,7 @@ import numpy as np
 
 from workbench.errors import InputError
 from workbench.extension import EXTENSIONS
-from workbench.params import as_dict, make_config, param
+from workbench.params import as_dict, make_config, param, secant_pairs_param
 from workbench.scene import Scene
 
 CASE_NAMES = ("CSM1", "CSM2", "CSM3", "CFD1", "CFD2", "CFD3", "FSI1", "FSI2", "FSI3")
@@ -113,9 +113,7 @@ class Config:
                                     min=0.0, min_exclusive=True, max=0.1)
     newton_max_iterations: int = param(25, "", "Newton iteration limit per solve", min=1,
                                        max=1000)
-    newton_secant_pairs: int = param(0, "", "secant pairs that accelerate the iterations "
-                                     "on a kept Jacobian (Anderson); 0: plain chord "
-                                     "iterations", min=0, max=50)
+    newton_secant_pairs: int = secant_pairs_param()
     rho_s: float = param(0.0, "kg/m^3", "solid density; 0 keeps the case's value", min=0.0)
     mu_s: float = param(0.0, "Pa", "solid shear modulus; 0 keeps the case's value", min=0.0)
     nu_s: float = param(0.0, "", "solid Poisson ratio; 0 keeps the case's value", min=0.0,

@@ -108,6 +108,13 @@ def param(default: Any, unit: str = "", doc: str = "", *, min: float | None = No
     return dataclasses.field(default=default, metadata=meta)
 
 
+def secant_pairs_param(default: int = 0) -> Any:
+    """The scenes' ``newton_secant_pairs`` parameter (``NewtonSettings.secant_pairs``)."""
+    return param(default, "", "secant pairs that accelerate the iterations on a kept "
+                 "Jacobian (Anderson, workbench.newton.SecantHistory); 0: plain chord "
+                 "iterations", min=0, max=50)
+
+
 def specs(config_cls: type) -> list[ParamSpec]:
     """The :class:`ParamSpec` of every parameter of a config dataclass."""
     hints = get_type_hints(config_cls)
