@@ -181,9 +181,6 @@ class Config:
     newton_secant_pairs: int = secant_pairs_param()
     extension: str = param("harmonic_meshdep", "", "mesh extension operator in the fluid",
                            choices=tuple(EXTENSIONS))
-    mesh_slip: bool = param(False, "", "the fluid mesh slides along the channel walls and "
-                            "the outlet (only the normal displacement fixed there) instead "
-                            "of being pinned to them; the inlet stays pinned (its profile)")
     smagorinsky: float = param(0.0, "", "Smagorinsky constant C_s of an eddy viscosity "
                                "(C_s h)^2 |S| for flow the mesh does not resolve; 0: none",
                                min=0.0, max=1.0)
@@ -477,8 +474,7 @@ def inflow_profile(c: Config):
 
 def build(c: Config, speed=None):
     """Mesh and :class:`~workbench.problem.MonolithicProblem`; ``speed`` an NGSolve
-    Parameter holding the inflow's centreline speed (set by the run; by default a
-    constant ``swim_speed``)."""
+    Parameter holding the inflow's centreline speed (set by the run)."""
     from ngsolve import CoefficientFunction
 
     from workbench.fluid import FluidModel, shallow_channel_friction
@@ -496,12 +492,9 @@ def build(c: Config, speed=None):
         fluid = FluidModel(rho=RHO_WATER, nu=MU_WATER / RHO_WATER, friction=alpha,
                            smagorinsky=c.smagorinsky)
         profile = inflow_profile(c)
-        if speed is None:
-            speed = c.swim_speed
         bcs = BoundaryConditions(
             velocity_dirichlet="inlet|wall|clamp",
-            displacement_dirichlet="inlet|clamp" if c.mesh_slip else "inlet|wall|outlet|clamp",
-            displacement_slip={"wall": 1, "outlet": 0} if c.mesh_slip else None,
+            displacement_dirichlet="inlet|wall|outlet|clamp",
             velocity={"inlet": lambda t: CoefficientFunction((speed * profile, 0.0))},
             forces={"robot": "interface|clamp"})
     else:

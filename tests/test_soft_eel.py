@@ -146,35 +146,3 @@ def test_shallow_channel_term_is_not_assembled_by_default():
     assert FluidModel(rho=1.0, nu=1.0).friction == 0.0
     cfg = make_config(se.Config, {"shallow_channel": False})
     assert not cfg.shallow_channel
-
-
-def test_mesh_slip_frees_the_tangential_mesh_motion_on_walls_and_outlet_only():
-    """With ``mesh_slip`` the fluid mesh's nodes on the channel walls move along x only,
-    on the outlet along y only; the inlet (its profile) and the clamp stay pinned."""
-    from ngsolve import CoefficientFunction, GridFunction, Integrate
-
-    c = make_config(se.Config, {"order": 2, "body_h": 0.01, "far_h": 0.05,
-                                "tank_length": 0.7, "head_distance": 0.1,
-                                "mesh_slip": True})
-    mesh, problem, _ = se.build(c)
-    D = problem.X.components[problem.fields.index("d")]
-    d = GridFunction(D)
-    d.Set(CoefficientFunction((1.0, 1.0)))
-    d.vec.FV().NumPy()[:] *= np.array(list(D.FreeDofs()), dtype=float)  # the free part
-
-    def moved(boundary, axis):
-        region = mesh.Boundaries(boundary)
-        return Integrate(d[axis] ** 2, mesh, definedon=region) / Integrate(1.0, mesh,
-                                                                           definedon=region)
-
-    assert moved("wall", 0) > 0.5 and moved("wall", 1) == pytest.approx(0.0, abs=1e-20)
-    assert moved("outlet", 1) > 0.5 and moved("outlet", 0) == pytest.approx(0.0, abs=1e-20)
-    for boundary in ("inlet", "clamp"):
-        assert moved(boundary, 0) + moved(boundary, 1) == pytest.approx(0.0, abs=1e-20)
-    V = problem.X.components[problem.fields.index("v")]
-    v = GridFunction(V)
-    v.Set(CoefficientFunction((1.0, 1.0)))
-    v.vec.FV().NumPy()[:] *= np.array(list(V.FreeDofs()), dtype=float)
-    walls = mesh.Boundaries("wall")
-    assert Integrate(v[0] ** 2 + v[1] ** 2, mesh, definedon=walls) == pytest.approx(0.0,
-                                                                                   abs=1e-20)

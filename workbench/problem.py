@@ -111,14 +111,6 @@ class BoundaryConditions:
         displacement's normal components vanish there, the tangential ones
         and the pressure are free (no shear traction): half the body models
         the whole of a symmetric problem.
-    displacement_slip:
-        Boundary regex to the axis of its normal, for straight (planar) fluid
-        boundaries along which the mesh may slide: only the displacement's
-        normal component vanishes there, so the fluid mesh can follow a body
-        that moves along the boundary (a channel wall) instead of being
-        crushed against its fixed nodes.  The geometry does not change; the
-        velocity's conditions are those given above.  Not on a boundary
-        whose Dirichlet values depend on the position (an inflow profile).
     """
 
     velocity_dirichlet: str = ""
@@ -128,16 +120,6 @@ class BoundaryConditions:
     pressure: Mapping[str, Callable[[Parameter], CoefficientFunction]] | None = None
     backflow: str = ""
     symmetry: Mapping[str, int] | None = None
-    displacement_slip: Mapping[str, int] | None = None
-
-
-def _componentwise(axes: Mapping[str, int] | None) -> dict[str, str]:
-    """NGSolve's component-wise Dirichlet flags (``dirichletx=...``) from regex -> axis."""
-    flags: dict[str, str] = {}
-    for regex, axis in (axes or {}).items():
-        key = "dirichlet" + "xyz"[axis]
-        flags[key] = f"{flags[key]}|{regex}" if key in flags else regex
-    return flags
 
 
 #: Element types of volume and boundary integrals, by the mesh dimension.
@@ -354,8 +336,10 @@ class MonolithicProblem:
     def _build_spaces(self) -> None:
         mesh, k, bcs = self.mesh, self.order, self.bcs
         spaces, self.fields = [], []
-        normal = _componentwise(bcs.symmetry)  # dirichletx, ... on the symmetry planes
-        normal_d = _componentwise({**(bcs.symmetry or {}), **(bcs.displacement_slip or {})})
+        normal = {}  # component-wise Dirichlet (dirichletx, ...) on the symmetry planes
+        for regex, axis in (bcs.symmetry or {}).items():
+            key = "dirichlet" + "xyz"[axis]
+            normal[key] = f"{normal[key]}|{regex}" if key in normal else regex
         if self.has_v:
             V = VectorH1(mesh, order=k, dirichlet=bcs.velocity_dirichlet, **normal)
             self.bubble_cells = (corner_cells(mesh, self.fluid.region)
@@ -375,7 +359,7 @@ class MonolithicProblem:
             self.fields.append("p")
         if self.has_d:
             spaces.append(VectorH1(mesh, order=k, dirichlet=bcs.displacement_dirichlet,
-                                   **normal_d))
+                                   **normal))
             self.fields.append("d")
         if self.hu_washizu:
             solid = mesh.Materials(self.solid.region)
