@@ -474,7 +474,8 @@ def inflow_profile(c: Config):
 
 def build(c: Config, speed=None):
     """Mesh and :class:`~workbench.problem.MonolithicProblem`; ``speed`` an NGSolve
-    Parameter holding the inflow's centreline speed (set by the run)."""
+    Parameter holding the inflow's centreline speed (set by the run; by default a
+    constant ``swim_speed``)."""
     from ngsolve import CoefficientFunction
 
     from workbench.fluid import FluidModel, shallow_channel_friction
@@ -492,6 +493,8 @@ def build(c: Config, speed=None):
         fluid = FluidModel(rho=RHO_WATER, nu=MU_WATER / RHO_WATER, friction=alpha,
                            smagorinsky=c.smagorinsky)
         profile = inflow_profile(c)
+        if speed is None:
+            speed = c.swim_speed
         bcs = BoundaryConditions(
             velocity_dirichlet="inlet|wall|clamp",
             displacement_dirichlet="inlet|wall|outlet|clamp",

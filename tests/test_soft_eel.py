@@ -146,3 +146,17 @@ def test_shallow_channel_term_is_not_assembled_by_default():
     assert FluidModel(rho=1.0, nu=1.0).friction == 0.0
     cfg = make_config(se.Config, {"shallow_channel": False})
     assert not cfg.shallow_channel
+
+
+def test_build_without_a_speed_parameter_imposes_the_swim_speed():
+    """``build(c)`` alone gives a runnable problem: the inflow at the constant swim speed."""
+    from ngsolve import Integrate
+
+    c = make_config(se.Config, {"order": 2, "body_h": 0.01, "far_h": 0.05,
+                                "tank_length": 0.7, "head_distance": 0.1})
+    mesh, problem, _ = se.build(c)
+    problem.begin_step(0.01, 0.01, 1.0)
+    v = problem.component("v")
+    inlet = mesh.Boundaries("inlet")
+    mean = Integrate(v[0], mesh, definedon=inlet) / Integrate(1.0, mesh, definedon=inlet)
+    assert 0.5 * c.swim_speed < mean < c.swim_speed
