@@ -733,9 +733,7 @@ def build_problem(config: Config, mesh, steady: bool = False, air_as_solid: bool
     bcs = BoundaryConditions(velocity_dirichlet="clamp", displacement_dirichlet="clamp",
                              backflow="inlet" if fluid is not None else "",
                              symmetry={"symmetry": 2} if dim == 3 and config.symmetry else None)
-    newton = NewtonSettings(rtol=config.newton_rtol, step_rtol=config.newton_step_rtol,
-                            max_iterations=config.newton_max_iterations,
-                            secant_pairs=config.newton_secant_pairs)
+    newton = NewtonSettings.from_config(config)
     # Newton iterations expected (compiled integrands pay from about 5e6 unknown-iterations):
     # the eleven-chamber section's gravity step took 457, a time step about 20 (section2d)
     solves = GRAVITY_SOLVES if steady else 20 * round(config.t_end / config.time_step)

@@ -625,10 +625,7 @@ def build(config: Config):
                                  forces={"fish": "interface|clamp"})
     else:
         bcs = BoundaryConditions(velocity_dirichlet="clamp", displacement_dirichlet="clamp")
-    newton = NewtonSettings(rtol=config.newton_rtol, step_rtol=config.newton_step_rtol,
-                            max_iterations=config.newton_max_iterations,
-                            reuse=config.newton_reuse,
-                            secant_pairs=config.newton_secant_pairs)
+    newton = NewtonSettings.from_config(config)
     # the stiff laminate takes about five Newton iterations per step (measured 3-8)
     solves = 5 * round(config.t_end / config.time_step)
     problem = MonolithicProblem(mesh, order=config.order, fluid=fluid, solid=solid, bcs=bcs,

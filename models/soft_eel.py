@@ -502,9 +502,7 @@ def build(c: Config, speed=None):
             forces={"robot": "interface|clamp"})
     else:
         bcs = BoundaryConditions(velocity_dirichlet="clamp", displacement_dirichlet="clamp")
-    newton = NewtonSettings(rtol=c.newton_rtol, step_rtol=c.newton_step_rtol,
-                            max_iterations=c.newton_max_iterations,
-                            secant_pairs=c.newton_secant_pairs)
+    newton = NewtonSettings.from_config(c)
     problem = MonolithicProblem(mesh, order=c.order, fluid=fluid, solid=solid, bcs=bcs,
                                 extension=c.extension, newton=newton)
     return mesh, problem, E

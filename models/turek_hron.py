@@ -258,9 +258,7 @@ def build(config: Config):
             displacement_dirichlet="inlet|wall|outlet|cylinder|clamp" if solid else "",
             velocity={"inlet": _inflow(c.U, c.steady, config.ramp_time)},
             forces={"body": "cylinder|interface"})
-    newton = NewtonSettings(rtol=config.newton_rtol, step_rtol=config.newton_step_rtol,
-                            max_iterations=config.newton_max_iterations,
-                            secant_pairs=config.newton_secant_pairs)
+    newton = NewtonSettings.from_config(config)
     # Newton iterations expected: a steady solve about ten, a time step about two
     solves = 10 if c.steady else 2 * round(config.t_end / config.time_step)
     problem = MonolithicProblem(mesh, order=config.k, fluid=fluid, solid=solid, bcs=bcs,

@@ -357,3 +357,14 @@ def test_a_failing_secant_step_falls_back_to_the_chord_step(monkeypatch):
     plain, *_ = _load_sequence(0, maxh=0.1)
     spoiled, *_ = _load_sequence(5, maxh=0.1)
     assert np.linalg.norm(spoiled - plain) <= 1e-5 * np.linalg.norm(plain)
+
+
+def test_settings_from_a_scene_config():
+    # every newton_<field> parameter of a scene sets that field; the others keep defaults
+    from types import SimpleNamespace
+
+    config = SimpleNamespace(newton_rtol=1e-6, newton_reuse=False, newton_secant_pairs=3,
+                             steps=10)
+    settings = NewtonSettings.from_config(config)
+    assert (settings.rtol, settings.reuse, settings.secant_pairs) == (1e-6, False, 3)
+    assert settings.max_iterations == NewtonSettings().max_iterations

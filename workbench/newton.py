@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from time import perf_counter
 
 import numpy as np
@@ -93,6 +93,14 @@ class NewtonSettings:
     secant_pairs: int = 0
     floor_rtol: float = 1e-10
     stall_rtol: float = 1e-6
+
+    @classmethod
+    def from_config(cls, config) -> NewtonSettings:
+        """The settings a scene's parameters give: each ``newton_<name>`` attribute of
+        ``config`` sets the field ``<name>``; fields without one keep their default."""
+        given = {f.name: getattr(config, "newton_" + f.name) for f in fields(cls)
+                 if hasattr(config, "newton_" + f.name)}
+        return cls(**given)
 
 
 #: Relative linear residual a solve must reach (iterative refinement, see
