@@ -100,7 +100,8 @@ the pair and the gap, with the partial result up to the last step before
 contact; with penalty contact it stops the same way if the penetration
 exceeds a fifth of an element (the penalty failed).  Steps whose Newton
 solve fails (contact switching, the walls' snap into contact) are retried in
-halves (``max_halvings``).
+halves (``max_halvings``), and the shorter step is kept until it has converged
+twice in a row (:class:`workbench.timestepping.TimeLoop`).
 
 The section2d channel bridges: a plane section through the channel cuts the
 chamber layer off the base everywhere but at the two ends (a 2D path
@@ -188,7 +189,8 @@ class Config:
                        min=1, max=100000)
     max_halvings: int = param(6, "", "a time step whose Newton solve fails is retried in "
                               "halves, down to 1/2^max_halvings of the step (contact, "
-                              "large bulging)", min=0, max=12)
+                              "large bulging); the shorter step is kept until it "
+                              "converges twice in a row", min=0, max=12)
     chambers: int = param(11, "", "number of chambers (section2d, full3d; chamber2d has "
                           "one)", min=2, max=11)
     order: int = param(2, "", "polynomial order k of velocity and displacement (air "

@@ -42,6 +42,7 @@ def test_a_diverging_step_is_retried_in_halves():
     loop.run(problem, lambda s, t: rows.append(t))
     assert rows == pytest.approx([0.05])  # recorded at the full steps only
     assert loop.log.substeps == 2
+    assert loop.log.failed_steps == 1
     assert loop.log.failed_iterations == 6  # the failed attempt's work is counted too
     assert problem.time.Get() == pytest.approx(0.05)
     # the same state as two steps of 0.025 s: the failed attempt left nothing behind
@@ -51,6 +52,21 @@ def test_a_diverging_step_is_retried_in_halves():
     uy, uy_fine = problem.component("d")(tip)[1], fine.component("d")(tip)[1]
     assert uy < -0.01
     assert uy == pytest.approx(uy_fine, rel=1e-6)
+
+
+def test_the_shorter_sub_step_is_kept_and_grows_back():
+    # seven iterations fail a 0.1 s step while the gravity ramps in (the first two
+    # steps) and carry it later: the halved sub-step is kept into the next step instead
+    # of paying a failed full step first, and full steps return once halves converge
+    problem = _beam(7)
+    rows = []
+    loop = TimeLoop(dt=0.1, t_end=0.4, scheme="implicit_euler", max_halvings=3)
+    loop.run(problem, lambda s, t: rows.append((t, loop.log.substeps, loop.log.failed_steps)))
+    times, substeps, failed = zip(*rows, strict=True)
+    assert times == pytest.approx([0.1, 0.2, 0.3, 0.4])  # every full step met exactly
+    assert substeps == (2, 4, 6, 6)  # halves for three steps, then the full step again
+    assert failed == (1, 2, 2, 2)  # the grown step failed once; its retry waited longer
+    assert problem.time.Get() == pytest.approx(0.4)
 
 
 def test_a_static_equilibrium_is_an_equilibrium_of_the_time_step():

@@ -34,7 +34,8 @@ class SolveLog:
     factorizations: int = 0
     det_F_min: float = 1.0
     load_splits: int = 0  # steady solves: how often the load increment was halved
-    substeps: int = 0  # time steps retried in halves after a Newton divergence
+    substeps: int = 0  # sub-steps shorter than the full step (TimeLoop's step control)
+    failed_steps: int = 0  # (sub-)steps whose Newton solve diverged and that were retried
     newton_restarts: int = 0  # solves restarted with fresh Jacobians (Newton.solve)
     failed_iterations: int = 0  # Newton iterations of solves that failed (then retried)
 
@@ -46,6 +47,7 @@ class SolveLog:
     def add_failed(self, err) -> None:
         """Count the iterations of a failed solve that is retried (its residual history)."""
         self.failed_iterations += max(len(err.residuals) - 1, 0)
+        self.failed_steps += 1
 
     def to_dict(self) -> dict:
         n = max(self.steps, 1)
@@ -54,7 +56,8 @@ class SolveLog:
                 "newton_iterations_per_step": self.newton_iterations / n,
                 "factorizations_per_step": self.factorizations / n,
                 "det_F_min": self.det_F_min, "load_splits": self.load_splits,
-                "substeps": self.substeps, "newton_restarts": self.newton_restarts,
+                "substeps": self.substeps, "failed_steps": self.failed_steps,
+                "newton_restarts": self.newton_restarts,
                 "failed_iterations": self.failed_iterations}
 
 
@@ -134,11 +137,22 @@ class TimeLoop:
         Time scheme name (:data:`SCHEMES`) and the shift c of the shifted
         Crank-Nicolson scheme.
     max_halvings:
-        A step whose Newton solve diverges is taken again from its start in
-        two halves, each of which may be halved again, down to dt /
-        2**max_halvings; 0 (the default) raises at once.  Quantities are
-        recorded at the full steps only; ``log.substeps`` counts the
-        retried halves.
+        Step control after a Newton divergence: a step (or sub-step) whose
+        Newton solve diverges is taken again from its start at half its
+        length, down to dt / 2**max_halvings; 0 (the default) raises at
+        once.  The shorter sub-step is kept, also into the next full
+        steps, until :data:`GROW_AFTER` sub-steps in a row have converged
+        at it; then the next sub-step is twice as long (where it still ends
+        on the grid of the longer sub-steps, so every full step is met
+        exactly).  A longer sub-step that diverges again doubles the number
+        of converged ones asked for before the next try (up to
+        :data:`GROW_AFTER_MAX`).  Retrying every full step first at dt and
+        then in recursive halves would pay for the same failed attempts at
+        every step of a stretch that needs the shorter sub-step (the
+        PneuNets actuator's chambers under a rising pressure: about one
+        failed attempt per converged sub-step).  Quantities are recorded at
+        the full steps only; ``log.substeps`` counts the sub-steps shorter
+        than dt, ``log.failed_steps`` the attempts that diverged.
     """
 
     dt: float
@@ -147,6 +161,12 @@ class TimeLoop:
     shift: float = 1.0
     log: SolveLog = field(default_factory=SolveLog)
     max_halvings: int = 0
+    # step control state: sub-step level (length dt / 2**level), converged sub-steps in
+    # a row at it, how many are asked for before growing, whether the last one grew
+    _level: int = field(default=0, init=False, repr=False)
+    _streak: int = field(default=0, init=False, repr=False)
+    _grow_after: int = field(default=0, init=False, repr=False)
+    _grown: bool = field(default=False, init=False, repr=False)
 
     def n_steps(self, t_start: float = 0.0) -> int:
         """Steps from ``t_start`` to ``t_end`` (at least one)."""
@@ -162,10 +182,11 @@ class TimeLoop:
         """
         t = problem.time.Get()
         recent: list[tuple[float, tuple[float, ...]]] = []  # det F min of the last steps
+        self._level, self._streak, self._grow_after, self._grown = 0, 0, GROW_AFTER, False
         for step in range(1, self.n_steps(t) + 1):
             t_new = t + self.dt
             try:
-                self._advance(problem, t, self.dt, step, 0)
+                self._advance(problem, t, self.dt, step)
             except NewtonDivergence as err:
                 _note_collapsing_mesh(err, recent)
                 raise
@@ -179,23 +200,47 @@ class TimeLoop:
             if progress is not None:
                 progress(t, self.t_end)
 
-    def _advance(self, problem, t: float, dt: float, step: int, depth: int) -> None:
-        """One step from t to t + dt, split in halves (recursively) while Newton diverges."""
-        saved = problem.save_state() if depth < self.max_halvings else None
-        try:
-            problem.begin_step(t + dt, dt, theta_for(self.scheme, dt, self.shift))
-            # halves count as later steps: an extrapolated half uses the step tolerance;
-            # a Newton restart only where no halving is left (halving is the cheaper remedy)
-            self.log.add(problem.solve_current(step if depth == 0 else max(step, 2),
-                                               restart=saved is None))
-        except NewtonDivergence as err:
-            if saved is None:
-                raise
-            self.log.add_failed(err)
-            problem.restore_state(saved)
-            self.log.substeps += 2
-            self._advance(problem, t, 0.5 * dt, step, depth + 1)
-            self._advance(problem, t + 0.5 * dt, 0.5 * dt, step, depth + 1)
+    def _advance(self, problem, t: float, dt: float, step: int) -> None:
+        """One full step from t to t + dt in sub-steps of dt / 2**level (see ``max_halvings``)."""
+        finest = 2**self.max_halvings  # positions in units of the shortest sub-step
+        done = 0
+        while done < finest:
+            level = self._level
+            size = finest >> level
+            saved = problem.save_state() if level < self.max_halvings else None
+            h = dt * size / finest
+            try:
+                problem.begin_step(t + dt * (done + size) / finest, h,
+                                   theta_for(self.scheme, h, self.shift))
+                # sub-steps count as later steps: an extrapolated one uses the step
+                # tolerance; a Newton restart only where no halving is left (halving
+                # is the cheaper remedy)
+                first = done == 0 and level == 0
+                self.log.add(problem.solve_current(step if first else max(step, 2),
+                                                   restart=saved is None))
+            except NewtonDivergence as err:
+                if saved is None:
+                    raise
+                self.log.add_failed(err)
+                problem.restore_state(saved)
+                if self._grown:  # the longer sub-step failed again: wait longer next time
+                    self._grow_after = min(2 * self._grow_after, GROW_AFTER_MAX)
+                self._level, self._streak, self._grown = level + 1, 0, False
+                continue
+            done += size
+            if level > 0:
+                self.log.substeps += 1
+            if self._grown:
+                self._grow_after = GROW_AFTER
+            self._streak, self._grown = self._streak + 1, False
+            if level > 0 and self._streak >= self._grow_after and done % (2 * size) == 0:
+                self._level, self._streak, self._grown = level - 1, 0, True
+
+
+#: Sub-steps in a row that converge before :class:`TimeLoop` tries one twice as long.
+GROW_AFTER = 2
+#: The most converged sub-steps asked for after repeated failures of the longer one.
+GROW_AFTER_MAX = 16
 
 
 #: Steps over which a falling det F of the mesh map is reported with a Newton failure.
