@@ -93,8 +93,9 @@ penalty contact (:class:`workbench.solid.PenaltyContact`; master the right
 face of chamber i -- the paper's source, the left walls of the gaps --,
 minion the left face of chamber i + 1), penalty ``contact_penalty`` times
 2 C1 / h, pairs searched at the start of every step.  A gap monitor
-(:class:`workbench.contact.GapMonitor`) watches every pair after every step:
-with ``contact=monitor`` (no contact forces) a run whose walls touch stops
+(:class:`workbench.contact.GapMonitor`) watches every pair after every step
+and every converged part of a halved one: with ``contact=monitor`` (no
+contact forces) a run whose walls touch stops
 with :class:`workbench.errors.ContactRequired` naming the time, the step,
 the pair and the gap, with the partial result up to the last step before
 contact; with penalty contact it stops the same way if the penetration
@@ -872,7 +873,11 @@ def run(config: Config, progress=None, out_dir=None):
             out["gap_min"] = float(np.min(series["gap"]))
         return out
 
-    return finish_run(rec, config, record, quantities, progress=progress, initial=initial)
+    def check(step: int, t: float) -> None:  # walls that touch inside a halved step
+        gaps.check(problem.component("d"), t, step)
+
+    return finish_run(rec, config, record, quantities, progress=progress, initial=initial,
+                      check=check if gaps is not None else None)
 
 
 #: Element sizes (m) of the accuracy ladder, each half the one before; k = 3 adds a finer

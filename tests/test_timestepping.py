@@ -69,6 +69,14 @@ def test_the_shorter_sub_step_is_kept_and_grows_back():
     assert problem.time.Get() == pytest.approx(0.4)
 
 
+def test_a_monitor_sees_the_states_inside_a_halved_step():
+    seen = []
+    loop = TimeLoop(dt=0.1, t_end=0.2, scheme="implicit_euler", max_halvings=3)
+    loop.run(_beam(7), lambda s, t: None, check=lambda step, t: seen.append((step, t)))
+    steps, times = zip(*seen, strict=True)
+    assert steps == (1, 2) and times == pytest.approx([0.05, 0.15])  # the halves' midpoints
+
+
 def test_a_static_equilibrium_is_an_equilibrium_of_the_time_step():
     # the static solve (stress and load only) and the time step (stress beside mass and
     # kinematic terms) integrate the stress with one quadrature order, so a run that

@@ -106,7 +106,8 @@ class Recorder:
 def finish_run(rec: Recorder, config, record: Callable[[int, float], None],
                quantities: Callable[[dict[str, np.ndarray]], dict[str, float]],
                progress=None, reference: dict[str, float] | None = None,
-               initial: Callable[[SolveLog], None] | None = None) -> Result:
+               initial: Callable[[SolveLog], None] | None = None,
+               check: Callable[[int, float], None] | None = None) -> Result:
     """Solve the recorder's problem according to ``config`` and assemble the Result.
 
     ``config`` provides ``steady``, and for unsteady runs ``time_step``,
@@ -117,7 +118,9 @@ def finish_run(rec: Recorder, config, record: Callable[[int, float], None],
     ``initial(log)`` (unsteady runs) computes the initial state before it is
     recorded -- e.g. a static preload step -- inside the timed and guarded
     part of the run: its solver work counts in ``log`` and a numerical
-    failure there is reported like one of the time loop.
+    failure there is reported like one of the time loop.  ``check(step, t)``
+    sees the states inside a step that a halved step passes through
+    (:meth:`~workbench.timestepping.TimeLoop.run`).
     """
     problem = rec.problem
     log = SolveLog()
@@ -154,7 +157,7 @@ def finish_run(rec: Recorder, config, record: Callable[[int, float], None],
                             max_halvings=getattr(config, "max_halvings", 0))
             meta.update(dt=loop.dt, t_end=loop.t_end, time_scheme=loop.scheme)
             t_loop = _time.perf_counter()
-            loop.run(problem, record_with_solver, progress)
+            loop.run(problem, record_with_solver, progress, check=check)
             per_step = (_time.perf_counter() - t_loop) / max(log.steps, 1)
             irreducible = problem.newton.time_irreducible()
             meta.update(wall_per_step_s=per_step, irreducible_step_s=irreducible,

@@ -173,12 +173,16 @@ class TimeLoop:
         return max(1, int(round((self.t_end - t_start) / self.dt)))
 
     def run(self, problem, after_step: Callable[[int, float], None],
-            progress: Callable[[float, float], None] | None = None) -> None:
+            progress: Callable[[float, float], None] | None = None,
+            check: Callable[[int, float], None] | None = None) -> None:
         """Integrate; ``after_step(step, t)`` records quantities after each step.
 
         Every step checks the mesh map; a failure raises a
         :class:`~workbench.errors.NumericalError` carrying time and step, after
-        the quantities of the steps before it were recorded.
+        the quantities of the steps before it were recorded.  ``check(step, t)``
+        is called after every converged sub-step that ends inside a step (states
+        that are not recorded): a monitor that must see every state, e.g. of
+        the gap between walls that may not touch, raises from there.
         """
         t = problem.time.Get()
         recent: list[tuple[float, tuple[float, ...]]] = []  # det F min of the last steps
@@ -186,7 +190,7 @@ class TimeLoop:
         for step in range(1, self.n_steps(t) + 1):
             t_new = t + self.dt
             try:
-                self._advance(problem, t, self.dt, step)
+                self._advance(problem, t, self.dt, step, check)
             except NewtonDivergence as err:
                 _note_collapsing_mesh(err, recent)
                 raise
@@ -200,7 +204,7 @@ class TimeLoop:
             if progress is not None:
                 progress(t, self.t_end)
 
-    def _advance(self, problem, t: float, dt: float, step: int) -> None:
+    def _advance(self, problem, t: float, dt: float, step: int, check=None) -> None:
         """One full step from t to t + dt in sub-steps of dt / 2**level (see ``max_halvings``)."""
         finest = 2**self.max_halvings  # positions in units of the shortest sub-step
         done = 0
@@ -230,6 +234,8 @@ class TimeLoop:
             done += size
             if level > 0:
                 self.log.substeps += 1
+                if check is not None and done < finest:
+                    check(step, t + dt * done / finest)
             if self._grown:
                 self._grow_after = GROW_AFTER
             self._streak, self._grown = self._streak + 1, False
