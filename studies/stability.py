@@ -9,7 +9,8 @@ Each case runs one scene with extreme parameters and is classified:
 * ``converged`` -- the run succeeded (Newton iterations per step, smallest
   mesh Jacobian, and where it applies the energy against a resolved run are
   reported);
-* ``adapted``   -- it succeeded after the solver adapted (load continuation);
+* ``adapted``   -- it succeeded after the solver adapted (load continuation, or
+  halved time steps);
 * ``rejected``  -- refused up front with a clear message (no solve started);
 * ``failed``    -- stopped with a typed numerical error (reason, time, step,
   last residuals); the partial result is kept.
@@ -286,6 +287,10 @@ def run_case(case: Case, out: Path) -> dict[str, Any]:
     elif res.metadata.get("load_splits"):
         row.update(outcome="adapted",
                    detail=f"load continuation, {res.metadata['load_splits']} halvings")
+    elif res.metadata.get("substeps"):
+        row.update(outcome="adapted",
+                   detail=f"time step halved: {res.metadata['substeps']} sub-steps, "
+                          f"{res.metadata.get('failed_steps', 0)} failed attempts")
     else:
         row.update(outcome="converged", detail="")
     return row
