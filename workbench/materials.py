@@ -214,6 +214,46 @@ class OrthotropicSVK:
 
 
 
+@dataclass(frozen=True, eq=False)
+class Predeformed:
+    """A material seen from a deformed configuration of it: the mesh of a remeshed solid.
+
+    A solid remeshed in its current configuration (:mod:`workbench.remesh`)
+    has a mesh that is no longer its stress-free configuration.  With
+    ``F_ref`` the deformation gradient from the stress-free configuration to
+    the mesh (a dim x dim CoefficientFunction, e.g. a GridFunction of
+    discontinuous matrices) and ``J_ref = det F_ref``, a deformation ``F``
+    measured from the mesh is ``F F_ref`` from the stress-free state, and
+    per unit volume of the mesh
+
+    * the energy is ``W(F F_ref) / J_ref`` (the stress this gives,
+      ``P(F F_ref) F_ref^T / J_ref``, tests ``grad w`` on the mesh),
+    * the density is ``rho / J_ref`` (the mass is conserved).
+
+    Everything that integrates ``energy`` and ``rho`` over the mesh is thus
+    the same integral over the stress-free configuration.  The active strain
+    stays measured from the stress-free state.
+    """
+
+    material: object
+    F_ref: object
+
+    @property
+    def J_ref(self):
+        return Det(self.F_ref)
+
+    @property
+    def rho(self):
+        return self.material.rho / self.J_ref
+
+    def energy(self, F, E_active=None):
+        return self.material.energy(F * self.F_ref, E_active) / self.J_ref
+
+    def energy_C(self, C, E_active=None):
+        Fr = self.F_ref
+        return self.material.energy_C(Fr.trans * C * Fr, E_active) / self.J_ref
+
+
 @dataclass(frozen=True)
 class Membrane:
     """A thin stiff layer carried as a membrane on a (possibly internal) boundary.

@@ -1,0 +1,137 @@
+"""Remeshing in the current configuration: geometry, point location, transfer, and a
+solid that continues from a remeshed state as if it had never been remeshed."""
+
+import numpy as np
+import pytest
+from netgen.occ import Circle, Glue, MoveTo, OCCGeometry, Rectangle, X
+from ngsolve import (
+    L2,
+    VOL,
+    CoefficientFunction,
+    Det,
+    Grad,
+    GridFunction,
+    Id,
+    Integrate,
+    MatrixValued,
+    Mesh,
+    VectorH1,
+    sin,
+    x,
+    y,
+)
+
+from workbench import remesh as rm
+from workbench.materials import NeoHooke, Predeformed
+from workbench.problem import BoundaryConditions, MonolithicProblem
+from workbench.solid import SolidModel
+from workbench.timestepping import SolveLog, solve_steady
+
+
+def _channel_with_body(h=0.05):
+    """A channel with a rounded bar inside: regions fluid, solid; boundaries wall, interface."""
+    box = MoveTo(0, 0).Rectangle(1, 0.4).Face()
+    box.edges.name = "wall"
+    body = MoveTo(0.2, 0.15).Rectangle(0.4, 0.1).Face() + Circle((0.6, 0.2), 0.05).Face()
+    body.faces.name = "solid"
+    body.edges.name = "interface"
+    water = box - body
+    water.faces.name = "fluid"
+    mesh = Mesh(OCCGeometry(Glue([water, body]), dim=2).GenerateMesh(maxh=h))
+    mesh.Curve(2)
+    return mesh
+
+
+def _smooth_displacement(mesh):
+    """A smooth displacement that vanishes on the channel walls (up to 35 mm)."""
+    d = GridFunction(VectorH1(mesh, order=2))
+    bump = 20 * x * (1 - x) * y * (0.4 - y)
+    d.Set(CoefficientFunction((0.02 * sin(3 * y) * bump, 0.05 * sin(3 * x) * bump)))
+    return d
+
+
+def test_locate_finds_the_material_points_of_current_positions():
+    mesh = _channel_with_body()
+    d = _smooth_displacement(mesh)
+    rng = np.random.default_rng(1)
+    ref = np.column_stack([rng.uniform(0.02, 0.98, 200), rng.uniform(0.02, 0.38, 200)])
+    mp = mesh(ref[:, 0], ref[:, 1])
+    current = np.asarray(rm.current_position(d)(mp)).reshape(-1, 2)
+    found, outside = rm.locate(mesh, d, current)
+    back = np.asarray(CoefficientFunction((x, y))(found)).reshape(-1, 2)
+    assert outside == 0
+    assert np.abs(back - ref).max() < 1e-10
+
+
+def test_remeshed_geometry_keeps_regions_names_and_areas():
+    mesh = _channel_with_body()
+    d = _smooth_displacement(mesh)
+    new = rm.remesh(mesh, d, 2, {"fluid": 0.05, "solid": 0.02})
+    assert set(new.GetMaterials()) == {"fluid", "solid"}
+    assert set(new.GetBoundaries()) == {"wall", "interface"}
+    J = Det(Id(2) + Grad(d))
+    for region in ("fluid", "solid"):
+        now = Integrate(J, mesh, definedon=mesh.Materials(region))
+        area = Integrate(1.0, new, definedon=new.Materials(region))
+        # the curves through each old edge's current ends and midpoint: measured 1e-5
+        assert area == pytest.approx(now, rel=5e-5), region
+
+
+def test_transfer_projects_a_field_of_the_old_mesh_onto_the_new_one():
+    mesh = _channel_with_body()
+    d = _smooth_displacement(mesh)
+    new = rm.remesh(mesh, d, 2, {"fluid": 0.05, "solid": 0.02})
+    transfer = rm.StateTransfer(mesh, d, new, order=4)
+    f_old = CoefficientFunction((sin(5 * x) * y, x * x))  # in the old mesh's coordinates
+    g = GridFunction(VectorH1(new, order=2))
+    transfer.project(transfer.values(f_old), g)
+    # the same field written in the new coordinates: f(X(Y)), X(Y) from the located points
+    at_points = np.asarray(g(new.MapToAllElements(transfer.rules, VOL))).reshape(-1, 2)
+    assert np.abs(at_points - transfer.values(f_old)).max() < 5e-4  # projection error
+
+
+SOFT = NeoHooke.from_young(1e4, 0.3, rho=1.0)
+
+
+def _beam_mesh():
+    r = Rectangle(1.0, 0.1).Face()
+    r.faces.name = "beam"
+    r.edges.Min(X).name = "clamp"
+    mesh = Mesh(OCCGeometry(r, dim=2).GenerateMesh(maxh=0.05))
+    mesh.Curve(2)
+    return mesh
+
+
+def _sagging(mesh, g, material):
+    solid = SolidModel({"beam": material}, body_force=(0.0, -g))
+    bcs = BoundaryConditions(displacement_dirichlet="clamp")
+    problem = MonolithicProblem(mesh, order=2, solid=solid, bcs=bcs, steady=True)
+    solve_steady(problem, SolveLog(), grow=True)
+    return problem
+
+
+def test_a_remeshed_solid_continues_from_its_deformed_state():
+    """Half the weight, remesh the bent beam, the full weight on the new mesh with the
+    predeformed material: the same equilibrium as the full weight at once."""
+    mesh = _beam_mesh()
+    tip = (1.0, 0.05)
+    whole = _sagging(mesh, 40.0, SOFT)
+    tip_whole = np.array(rm.current_position(whole.component("d"))(mesh(*tip)))
+
+    half = _sagging(mesh, 20.0, SOFT)
+    d = half.component("d")
+    new = rm.remesh(mesh, d, 2, {"beam": 0.05})
+    transfer = rm.StateTransfer(mesh, d, new, order=4)
+    F_ref = GridFunction(MatrixValued(L2(new, order=2), dim=2))
+    transfer.reference_gradient(F_ref, "beam")
+    tip_now = np.array(rm.current_position(d)(mesh(*tip)))  # the tip on the new mesh
+
+    again = _sagging(new, 40.0, Predeformed(SOFT, F_ref))
+    tip_again = np.array(rm.current_position(again.component("d"))(new(*tip_now)))
+    sag = abs(tip_whole[1] - tip[1])
+    assert sag > 0.4  # a large deflection: the tip turns by about 60 degrees
+    # measured 6.9e-5 of the sag (5.6e-5 at h = 0.0125); the direct solve's own mesh
+    # error at this h is 1.0e-2 of the sag.  The carried-over state is not an exact
+    # equilibrium on the new mesh: the stress singularities at the clamp's corners are
+    # projected, not reproduced.
+    assert np.abs(tip_again - tip_whole).max() < 1e-3 * sag
