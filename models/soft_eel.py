@@ -118,6 +118,10 @@ class Config:
                                 "amplitude are taken over (the whole run if shorter)", min=1,
                                 max=50)
     steps_per_cycle: int = param(60, "", "time steps per activation cycle", min=8, max=5000)
+    max_halvings: int = param(0, "", "a time step whose Newton solve fails is retried in "
+                              "halves, down to 1/2^max_halvings of the step; the shorter "
+                              "step is kept until it converges twice in a row", min=0,
+                              max=12)
     ramp_cycles: float = param(0.5, "", "cycles over which the inflow and the muscle forces "
                                "are ramped in, (1 - cos) / 2; 0 switches them on at once",
                                min=0.0, max=20.0)
@@ -184,6 +188,10 @@ class Config:
     smagorinsky: float = param(0.0, "", "Smagorinsky constant C_s of an eddy viscosity "
                                "(C_s h)^2 |S| for flow the mesh does not resolve; 0: none",
                                min=0.0, max=1.0)
+    remesh_below: float = param(0.6, "", "mesh the water (and the robot) afresh in the "
+                                "current configuration when the mesh map's det F falls "
+                                "below this in the water (workbench.remesh); 0: never, "
+                                "1: after every step", min=0.0, max=1.0)
     vtk: bool = param(False, "", "write fields to VTK (.vtu + .pvd) in the output directory")
     vtk_every: int = param(10, "", "write VTK every n-th time step", min=1)
 
@@ -384,8 +392,10 @@ def muscles(c: Config, force_per_depth: float):
     return out
 
 
-def _materials(c: Config, E: float) -> dict:
-    from workbench.materials import StVenantKirchhoff
+def _materials(c: Config, E: float, F_ref=None) -> dict:
+    """Region to material; ``F_ref`` the stress-free state's deformation gradient onto a
+    remeshed robot (:class:`~workbench.materials.Predeformed`)."""
+    from workbench.materials import Predeformed, StVenantKirchhoff
 
     back = StVenantKirchhoff.from_young(E, c.poisson_ratio, RHO_WATER)
     bar = StVenantKirchhoff.from_young(E * c.connector_stiffness, c.poisson_ratio, RHO_WATER)
@@ -393,7 +403,18 @@ def _materials(c: Config, E: float) -> dict:
     for i in range(1, SEGMENTS + 2):
         for side in ("L", "R"):
             out[attachment(side, i)] = bar
+    if F_ref is not None:
+        out = {region: Predeformed(mat, F_ref) for region, mat in out.items()}
     return out
+
+
+def element_sizes(c: Config) -> dict[str, float]:
+    """Element size by region: ``body_h`` in the robot, ``far_h`` in the water (at the level)."""
+    s = 0.5**c.level
+    sizes = {region: c.body_h * s for region in _materials(c, 1.0)}
+    if c.fluid:
+        sizes["fluid"] = c.far_h * s
+    return sizes
 
 
 _GEOMETRY = ("segment_length", "tail_length", "connector_half_width", "connector_width",
@@ -472,10 +493,11 @@ def inflow_profile(c: Config):
     return (1 - cosh(y / delta) / ch) / (1 - 1 / ch)
 
 
-def build(c: Config, speed=None):
+def build(c: Config, speed=None, mesh=None, F_ref=None):
     """Mesh and :class:`~workbench.problem.MonolithicProblem`; ``speed`` an NGSolve
     Parameter holding the inflow's centreline speed (set by the run; by default a
-    constant ``swim_speed``)."""
+    constant ``swim_speed``).  ``mesh`` and ``F_ref``: a remeshed configuration and
+    the robot's deformation gradient from its stress-free state onto it."""
     from ngsolve import CoefficientFunction
 
     from workbench.fluid import FluidModel, shallow_channel_friction
@@ -484,8 +506,9 @@ def build(c: Config, speed=None):
     from workbench.solid import SolidModel
 
     E = modulus(c)
-    mesh = make_mesh(c)
-    solid = SolidModel(_materials(c, E), pair_forces=tuple(muscles(c, c.muscle_force
+    if mesh is None:
+        mesh = make_mesh(c)
+    solid = SolidModel(_materials(c, E, F_ref), pair_forces=tuple(muscles(c, c.muscle_force
                                                                     / c.body_height)))
     fluid = None
     if c.fluid:
@@ -609,6 +632,8 @@ def run(config: Config, progress=None, out_dir=None):
     """
     from ngsolve import Parameter
 
+    from workbench import remesh as rm
+    from workbench.remesh import MaterialPoints
     from workbench.runner import Recorder, finish_run
 
     c = config
@@ -617,33 +642,51 @@ def run(config: Config, progress=None, out_dir=None):
     mesh, problem, E = build(c, speed)
     rec = Recorder(scene="soft_eel", params=as_dict(c), problem=problem, out_dir=out_dir,
                    vtk=c.vtk, vtk_every=c.vtk_every)
-    points = {m: rec.point(p) for m, p in marker_points(c).items()}
-    mid = [rec.point((float(xm), 0.0)) for xm in midline_points(c)]
+    markers = MaterialPoints(mesh, [marker_points(c)[m] for m in MARKERS])
+    midline = MaterialPoints(mesh, [(float(xm), 0.0) for xm in midline_points(c)])
+    state = {"F_ref": None}  # the robot's stress-free state on a remeshed mesh
     n_cycle = c.steps_per_cycle
     body_height = c.body_height
 
     def record(step: int, t: float) -> None:
+        problem = rec.problem
         d, v = problem.component("d"), problem.component("v")
         row = {"time": t, "swim_speed": speed.Get() if c.fluid else 0.0}
-        for m, ev in points.items():
-            u = ev(d)
-            row[f"y_{m}"] = u[1]
-            if m == "tail":
-                row["x_tail"] = u[0]
+        u = markers.displacement(d)
+        for m, uy in zip(MARKERS, u[:, 1], strict=True):
+            row[f"y_{m}"] = uy
+        row["x_tail"] = u[-1, 0]
         fx, fy = problem.forces().get("robot", (0.0, 0.0))
         row.update(axial_force=fx, lateral_force=fy, det_F_min=problem.mesh_jacobian_min()[0])
         for i in range(1, SEGMENTS + 1):
             for side in ("L", "R"):
                 row[f"act_{side}{i}"] = float(activation(i, side, t, c.frequency,
                                                              c.rise_fraction))
-        vy = v.components[1] if v is not None else None
-        for j, ev in enumerate(mid):
-            row[f"vlat_{j:02d}"] = ev(vy)[0] if vy is not None else 0.0
+        vy = midline.values(v)[:, 1] if v is not None else np.zeros(len(midline.Y))
+        for j, vj in enumerate(vy):
+            row[f"vlat_{j:02d}"] = vj
         rec.add(step, row)
         if step > 0 and step % n_cycle == 0 and c.fluid:
             f = np.asarray(rec.rows["axial_force"][-n_cycle - 1:])
             control.end_cycle(t, -float(np.trapezoid(f) / n_cycle))  # forward = -x
         speed.Set(control.at(t + c.time_step))
+
+    def remesh(problem, step: int, t: float):
+        """A new mesh of the current configuration once the water's mesh map degrades."""
+        jmin = problem.last_mesh_jacobian[0]
+        if not c.fluid or c.remesh_below <= 0 or (jmin >= c.remesh_below and c.remesh_below < 1):
+            return None
+        d = problem.component("d")
+        new_mesh = rm.remesh(problem.mesh, d, c.order, element_sizes(c))
+        transfer = rm.StateTransfer(problem.mesh, d, new_mesh, 2 * c.order)
+        solid = "|".join(r for r in element_sizes(c) if r != "fluid")
+        F_ref = transfer.reference_gradient_field(solid, c.order, state["F_ref"])
+        _, new, _ = build(c, speed, mesh=new_mesh, F_ref=F_ref)
+        transfer.carry_over(problem, new)
+        markers.move(d, new_mesh)
+        midline.move(d, new_mesh)
+        state["F_ref"] = F_ref
+        return new
 
     def quantities(series):
         t = series["time"]
@@ -662,7 +705,7 @@ def run(config: Config, progress=None, out_dir=None):
         out.update(wave_quantities(series, c))
         return out
 
-    return finish_run(rec, c, record, quantities, progress=progress)
+    return finish_run(rec, c, record, quantities, progress=progress, remesh=remesh)
 
 
 def accuracy_ladder(base: dict):

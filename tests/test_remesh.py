@@ -135,3 +135,42 @@ def test_a_remeshed_solid_continues_from_its_deformed_state():
     # equilibrium on the new mesh: the stress singularities at the clamp's corners are
     # projected, not reproduced.
     assert np.abs(tip_again - tip_whole).max() < 1e-3 * sag
+
+
+def test_a_time_loop_goes_on_with_the_remeshed_problem():
+    """A swinging beam, remeshed after its second step (TimeLoop's remesh hook): the tip
+    follows the run on one mesh, with velocity and stress-free state carried over."""
+    from workbench.timestepping import TimeLoop
+
+    def beam(mesh, material):
+        solid = SolidModel({"beam": material}, body_force=(0.0, -40.0))
+        bcs = BoundaryConditions(displacement_dirichlet="clamp", velocity_dirichlet="clamp")
+        return MonolithicProblem(mesh, order=2, solid=solid, bcs=bcs)
+
+    tip = (1.0, 0.05)
+    mesh = _beam_mesh()
+    one = beam(mesh, SOFT)
+    TimeLoop(dt=0.02, t_end=0.2, scheme="implicit_euler").run(one, lambda s, t: None)
+    tip_one = np.array(rm.current_position(one.component("d"))(mesh(*tip)))
+
+    followed = rm.MaterialPoints(mesh, [tip])
+
+    def remesh(problem, step, t):
+        if step != 2:
+            return None
+        d = problem.component("d")
+        new_mesh = rm.remesh(problem.mesh, d, 2, {"beam": 0.05})
+        transfer = rm.StateTransfer(problem.mesh, d, new_mesh, 4)
+        new = beam(new_mesh, Predeformed(SOFT, transfer.reference_gradient_field("beam", 2)))
+        transfer.carry_over(problem, new)
+        followed.move(d, new_mesh)
+        return new
+
+    loop = TimeLoop(dt=0.02, t_end=0.2, scheme="implicit_euler")
+    last = loop.run(beam(mesh, SOFT), lambda s, t: None, remesh=remesh)
+    assert last.mesh is not mesh and loop.log.remeshes == 1
+    assert last.time.Get() == pytest.approx(0.2)
+    tip_re = followed.X0[0] + followed.displacement(last.component("d"))[0]
+    swing = np.abs(tip_one - np.array(tip)).max()
+    assert swing > 0.1
+    assert np.abs(tip_re - tip_one).max() < 2e-4 * swing  # measured 2.6e-5 of 0.63 m

@@ -160,3 +160,20 @@ def test_build_without_a_speed_parameter_imposes_the_swim_speed():
     inlet = mesh.Boundaries("inlet")
     mean = Integrate(v[0], mesh, definedon=inlet) / Integrate(1.0, mesh, definedon=inlet)
     assert 0.5 * c.swim_speed < mean < c.swim_speed
+
+
+def test_a_remeshed_run_follows_the_run_on_one_mesh():
+    """Remeshing after every step (workbench.remesh) carries the body's motion, the flow
+    and the force on the robot on as the run on the first mesh has them."""
+    base = {**se.SCENE.coarse, "cycles": 0.125}  # 6 steps, the muscles ramping in
+    one = se.run(make_config(se.Config, {**base, "remesh_below": 0.0}))
+    every = se.run(make_config(se.Config, {**base, "remesh_below": 1.0}))
+    assert one.metadata["remeshes"] == 0 and every.metadata["remeshes"] == 5
+    scale = np.abs(one.series["y_tail"]).max()
+    assert scale > 1e-4  # the body moves
+    # measured: markers within 1.2e-3 of the tail's excursion, the force within 1.7 %
+    for key in ("y_A4", "y_tail", "x_tail"):
+        a, b = one.series[key], every.series[key]
+        assert np.abs(a - b).max() < 5e-3 * scale, key
+    fa, fb = one.series["axial_force"], every.series["axial_force"]
+    assert np.abs(fa - fb)[1:].max() < 0.04 * np.abs(fa).max()

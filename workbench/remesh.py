@@ -354,6 +354,44 @@ class StateTransfer:
         r.data = f.vec - m.mat * gf.vec
         gf.vec.data += m.mat.Inverse(free, inverse="sparsecholesky") * r
 
+    def reference_gradient_field(self, solid: str, order: int, F_ref=None):
+        """A new discontinuous matrix field of ``order`` on the solid regions ``solid`` (a
+        regex) set by :meth:`reference_gradient`: the ``F_ref`` of
+        :class:`~workbench.materials.Predeformed` on the new mesh."""
+        from ngsolve import L2, Compress, GridFunction, MatrixValued
+
+        space = Compress(MatrixValued(L2(self.new_mesh, order=order,
+                                         definedon=self.new_mesh.Materials(solid)), dim=2))
+        gf = GridFunction(space)
+        self.reference_gradient(gf, solid, F_ref)
+        return gf
+
+    def carry_over(self, old, new) -> None:
+        """Put the state of the problem ``old`` (on the old mesh) into ``new`` (on the new
+        mesh, a :class:`~workbench.problem.MonolithicProblem` of the same physics).
+
+        The velocity is projected with the new problem's prescribed values kept
+        on its Dirichlet boundaries, the pressure over the fluid; the
+        displacement starts from zero (the new mesh is the current
+        configuration).  Both time levels are the carried-over state, with the
+        old problem's time, step and theta; the next step is not extrapolated.
+        """
+        new.gfu.vec[:] = 0.0
+        new.time.Set(old.time.Get())
+        new.time_old.Set(old.time_old.Get())
+        new.dt.Set(old.dt.Get())
+        new.theta.Set(old.theta.Get())
+        v = new.component("v")
+        if v is not None:
+            new.set_dirichlet()
+            fixed = ~v.space.FreeDofs()
+            self.project(self.values(old.component("v")), v, fixed=fixed)
+        p = new.component("p")
+        if p is not None:
+            region = new.fluid.region
+            self.project(self.values(old.component("p"), region), p, region)
+        new.gfu_old.vec.data = new.gfu.vec
+
     def reference_gradient(self, gf, solid: str, F_ref=None) -> None:
         """Set ``gf`` (a 2 x 2 matrix-valued discontinuous GridFunction on the solid of
         the new mesh) to the deformation gradient from the stress-free configuration:
@@ -365,3 +403,37 @@ class StateTransfer:
         if F_ref is not None:
             F = F * F_ref
         self.project(self.values(F, solid), gf, solid)
+
+
+class MaterialPoints:
+    """Points of a body followed through remeshings (markers, sample lines).
+
+    ``points`` (n x 2) are positions in the stress-free configuration, on
+    ``mesh``.  After a remeshing :meth:`move` puts them at their current
+    positions on the new mesh, so :meth:`displacement` is always measured from
+    the stress-free position and :meth:`values` samples a field at the same
+    material points.
+    """
+
+    def __init__(self, mesh, points):
+        self.X0 = np.asarray(points, dtype=float).reshape(-1, 2)
+        self.Y = self.X0.copy()  # the points on the current mesh
+        self._mp = mesh(self.Y[:, 0], self.Y[:, 1])
+        if (self._mp["nr"] < 0).any():
+            raise ValueError(f"points outside the mesh: {self.X0[self._mp['nr'] < 0]}")
+
+    def values(self, cf) -> np.ndarray:
+        """``cf`` of the current mesh at the points (rows)."""
+        return np.asarray(cf(self._mp)).reshape(len(self.Y), -1)
+
+    def displacement(self, d) -> np.ndarray:
+        """Displacement from the stress-free positions (rows), ``d`` the current mesh's."""
+        return self.Y + self.values(d) - self.X0
+
+    def move(self, d, mesh) -> None:
+        """Follow the points onto ``mesh``, a mesh of the current configuration of the
+        mesh ``d`` lives on."""
+        self.Y = self.Y + self.values(d)
+        self._mp = mesh(self.Y[:, 0], self.Y[:, 1])
+        if (self._mp["nr"] < 0).any():
+            raise ValueError(f"followed points outside the new mesh: {self.Y[self._mp['nr'] < 0]}")

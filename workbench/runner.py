@@ -56,9 +56,18 @@ class Recorder:
         self.solver: dict[str, list[int]] = {}
         self.vtk_every = vtk_every
         self._vtk = None
+        self._meshes = 0  # meshes switched to (Recorder.switch)
         if vtk:
             if self.out_dir is None:
                 raise ValueError("VTK output needs an output directory")
+            self._vtk = self._make_vtk()
+
+    def switch(self, problem) -> None:
+        """Go on recording ``problem`` (a remeshed one that carries the run on); VTK
+        output continues in ``fields_<k>.pvd``, one file per mesh."""
+        self.problem = problem
+        self._meshes += 1
+        if self._vtk is not None:
             self._vtk = self._make_vtk()
 
     def point(self, xy) -> PointEvaluator:
@@ -99,15 +108,17 @@ class Recorder:
             coefs.append(p.component(name))
             names.append({"v": "velocity", "p": "pressure", "d": "displacement"}[name])
         self.out_dir.mkdir(parents=True, exist_ok=True)
+        name = "fields" if not self._meshes else f"fields_{self._meshes}"
         return VTKOutput(p.mesh, coefs=coefs, names=names,
-                         filename=str(self.out_dir / "fields"), subdivision=p.order - 1)
+                         filename=str(self.out_dir / name), subdivision=p.order - 1)
 
 
 def finish_run(rec: Recorder, config, record: Callable[[int, float], None],
                quantities: Callable[[dict[str, np.ndarray]], dict[str, float]],
                progress=None, reference: dict[str, float] | None = None,
                initial: Callable[[SolveLog], None] | None = None,
-               check: Callable[[int, float], None] | None = None) -> Result:
+               check: Callable[[int, float], None] | None = None,
+               remesh: Callable[[object, int, float], object | None] | None = None) -> Result:
     """Solve the recorder's problem according to ``config`` and assemble the Result.
 
     ``config`` provides ``steady``, and for unsteady runs ``time_step``,
@@ -120,7 +131,9 @@ def finish_run(rec: Recorder, config, record: Callable[[int, float], None],
     part of the run: its solver work counts in ``log`` and a numerical
     failure there is reported like one of the time loop.  ``check(step, t)``
     sees the states inside a step that a halved step passes through
-    (:meth:`~workbench.timestepping.TimeLoop.run`).
+    (:meth:`~workbench.timestepping.TimeLoop.run`).  ``remesh(problem, step, t)``
+    may return a new problem to go on with after a step (see
+    :meth:`~workbench.timestepping.TimeLoop.run`); the recorder switches to it.
     """
     problem = rec.problem
     log = SolveLog()
@@ -157,7 +170,17 @@ def finish_run(rec: Recorder, config, record: Callable[[int, float], None],
                             max_halvings=getattr(config, "max_halvings", 0))
             meta.update(dt=loop.dt, t_end=loop.t_end, time_scheme=loop.scheme)
             t_loop = _time.perf_counter()
-            loop.run(problem, record_with_solver, progress, check=check)
+
+            def switch(old, step, t):
+                new = remesh(old, step, t)
+                if new is not None:
+                    rec.switch(new)
+                return new
+
+            problem = loop.run(problem, record_with_solver, progress, check=check,
+                               remesh=switch if remesh is not None else None)
+            if log.remeshes:
+                meta["ndof_final"] = problem.ndof
             per_step = (_time.perf_counter() - t_loop) / max(log.steps, 1)
             irreducible = problem.newton.time_irreducible()
             meta.update(wall_per_step_s=per_step, irreducible_step_s=irreducible,
@@ -170,7 +193,7 @@ def finish_run(rec: Recorder, config, record: Callable[[int, float], None],
     except KeyboardInterrupt as err:  # Ctrl-C, or SIGTERM through the CLI: keep what was done
         err.result = result("interrupted", {
             "reason": "interrupted", "message": "the run was interrupted (SIGINT or SIGTERM)",
-            "time": problem.time.Get(), "step": log.steps})
+            "time": rec.problem.time.Get(), "step": log.steps})
         _write(rec, err.result)
         raise
     res = result("succeeded")

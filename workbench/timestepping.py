@@ -38,6 +38,7 @@ class SolveLog:
     failed_steps: int = 0  # (sub-)steps whose Newton solve diverged and that were retried
     newton_restarts: int = 0  # solves restarted with fresh Jacobians (Newton.solve)
     failed_iterations: int = 0  # Newton iterations of solves that failed (then retried)
+    remeshes: int = 0  # new meshes a run went on with (TimeLoop.run's remesh)
 
     def add(self, stats) -> None:
         self.newton_iterations += stats.iterations
@@ -58,7 +59,7 @@ class SolveLog:
                 "det_F_min": self.det_F_min, "load_splits": self.load_splits,
                 "substeps": self.substeps, "failed_steps": self.failed_steps,
                 "newton_restarts": self.newton_restarts,
-                "failed_iterations": self.failed_iterations}
+                "failed_iterations": self.failed_iterations, "remeshes": self.remeshes}
 
 
 #: Newton iterations within which a load increment counts as easy (``solve_steady(grow=True)``).
@@ -174,7 +175,8 @@ class TimeLoop:
 
     def run(self, problem, after_step: Callable[[int, float], None],
             progress: Callable[[float, float], None] | None = None,
-            check: Callable[[int, float], None] | None = None) -> None:
+            check: Callable[[int, float], None] | None = None,
+            remesh: Callable[[object, int, float], object | None] | None = None):
         """Integrate; ``after_step(step, t)`` records quantities after each step.
 
         Every step checks the mesh map; a failure raises a
@@ -183,11 +185,16 @@ class TimeLoop:
         is called after every converged sub-step that ends inside a step (states
         that are not recorded): a monitor that must see every state, e.g. of
         the gap between walls that may not touch, raises from there.
+        ``remesh(problem, step, t)``, called after every recorded step, may
+        return a new problem that carries the state on (a remeshed one,
+        :mod:`workbench.remesh`); the loop goes on with it.  Returns the
+        problem the loop ended with.
         """
         t = problem.time.Get()
         recent: list[tuple[float, tuple[float, ...]]] = []  # det F min of the last steps
         self._level, self._streak, self._grow_after, self._grown = 0, 0, GROW_AFTER, False
-        for step in range(1, self.n_steps(t) + 1):
+        n = self.n_steps(t)
+        for step in range(1, n + 1):
             t_new = t + self.dt
             try:
                 self._advance(problem, t, self.dt, step, check)
@@ -203,6 +210,12 @@ class TimeLoop:
             after_step(step, t)
             if progress is not None:
                 progress(t, self.t_end)
+            if remesh is not None and step < n:
+                new = remesh(problem, step, t)
+                if new is not None:
+                    problem, recent = new, []
+                    self.log.remeshes += 1
+        return problem
 
     def _advance(self, problem, t: float, dt: float, step: int, check=None) -> None:
         """One full step from t to t + dt in sub-steps of dt / 2**level (see ``max_halvings``)."""
