@@ -58,6 +58,15 @@ Modes (``mode``):
   (``mean_axial_force``) and the last update (``swim_speed_change``) as
   the measures of convergence.
 
+Remeshing: the tail's swing towards the channel wall squeezes the water's
+cells until a mesh of fixed topology folds.  After every step whose smallest
+det F in the water is below ``remesh_below`` the run goes on with a mesh of
+the current configuration (:mod:`workbench.remesh`): velocity and pressure
+are projected onto it, the robot's materials carry its stress-free state
+(:class:`~workbench.materials.Predeformed`), and the markers and midline
+points are followed onto it, so the series stay displacements from the
+stress-free positions.
+
 Quantities: ``swim_speed`` (m/s, imposed or found; positive = head first),
 ``mean_axial_force`` (N, the fluid force on the robot in the swimming
 direction -x, i.e. thrust minus drag, over the last ``average_cycles``;
@@ -118,7 +127,7 @@ class Config:
                                 "amplitude are taken over (the whole run if shorter)", min=1,
                                 max=50)
     steps_per_cycle: int = param(60, "", "time steps per activation cycle", min=8, max=5000)
-    max_halvings: int = param(0, "", "a time step whose Newton solve fails is retried in "
+    max_halvings: int = param(4, "", "a time step whose Newton solve fails is retried in "
                               "halves, down to 1/2^max_halvings of the step; the shorter "
                               "step is kept until it converges twice in a row", min=0,
                               max=12)
@@ -188,7 +197,7 @@ class Config:
     smagorinsky: float = param(0.0, "", "Smagorinsky constant C_s of an eddy viscosity "
                                "(C_s h)^2 |S| for flow the mesh does not resolve; 0: none",
                                min=0.0, max=1.0)
-    remesh_below: float = param(0.6, "", "mesh the water (and the robot) afresh in the "
+    remesh_below: float = param(0.8, "", "mesh the water (and the robot) afresh in the "
                                 "current configuration when the mesh map's det F falls "
                                 "below this in the water (workbench.remesh); 0: never, "
                                 "1: after every step", min=0.0, max=1.0)
