@@ -144,7 +144,9 @@ def current_geometry(mesh, d, maxh: Mapping[str, float] | None = None,
     midpoint is within ``straight`` times its length of the chord) or a
     rational quadratic spline through its current end points and midpoint.
     Regions keep their material names and get the element size
-    ``maxh[name]`` (where given); boundaries keep their names.  Returns
+    ``maxh[name]`` (where given; at least the region's longest boundary edge,
+    so that the edges are kept and the boundary is not refined by every
+    remeshing); boundaries keep their names.  Returns
     ``(geometry, domains)``, ``domains`` the material names by domain number - 1.
     """
     from netgen.geom2d import SplineGeometry
@@ -180,10 +182,18 @@ def current_geometry(mesh, d, maxh: Mapping[str, float] | None = None,
         else:
             c = _control_point(p0[k], mid[k], p1[k])
             geo.Append(["spline3", pa, geo.AppendPoint(float(c[0]), float(c[1])), pb], **kw)
+    longest: dict[str, float] = {}  # the longest current boundary edge of each region
+    for k, (_, _, _, _, left, right, _) in enumerate(edges):
+        length = float(np.hypot(*(p1[k] - p0[k])))
+        for m in (left, right):
+            if m is not None:
+                longest[m] = max(longest.get(m, 0.0), length)
     for m, k in number.items():
         geo.SetMaterial(k, m)
         if maxh and m in maxh:
-            geo.SetDomainMaxH(k, float(maxh[m]))
+            # an edge the solid stretched beyond maxh is kept whole, not split: else
+            # every remeshing would add boundary edges and none would take them away
+            geo.SetDomainMaxH(k, max(float(maxh[m]), 1.02 * longest.get(m, 0.0)))
     return geo, domains
 
 
