@@ -174,3 +174,16 @@ def test_a_time_loop_goes_on_with_the_remeshed_problem():
     swing = np.abs(tip_one - np.array(tip)).max()
     assert swing > 0.1
     assert np.abs(tip_re - tip_one).max() < 2e-4 * swing  # measured 2.6e-5 of 0.63 m
+
+
+def test_a_non_finite_old_state_is_a_typed_failure():
+    from ngsolve import log
+
+    from workbench.errors import RemeshFailed
+
+    mesh = _channel_with_body()
+    d = _smooth_displacement(mesh)
+    new = rm.remesh(mesh, d, 2, {"fluid": 0.05, "solid": 0.02})
+    transfer = rm.StateTransfer(mesh, d, new, order=4)
+    with pytest.raises(RemeshFailed, match="non-finite"):
+        transfer.values(log(x - 2.0))  # NaN everywhere

@@ -120,3 +120,9 @@ class ContactRequired(NumericalError):
     """
 
     reason = "contact_required"
+
+
+class RemeshFailed(NumericalError):
+    """Remeshing could not carry the state over (a transferred value is not finite)."""
+
+    reason = "remesh_failed"

@@ -246,15 +246,20 @@ def locate(mesh, d, points: np.ndarray, elements: np.ndarray | None = None,
             break
         els = near[todo, c]
         loc = np.full((len(todo), 2), 1.0 / 3.0)
+        active = np.arange(len(todo))  # the points whose Newton iteration goes on
         for _ in range(30):
-            mp = mesh_points(mesh, els, loc)
-            r = np.asarray(pos(mp)).reshape(-1, 2) - points[todo]
+            mp = mesh_points(mesh, els[active], loc[active])
+            r = np.asarray(pos(mp)).reshape(-1, 2) - points[todo[active]]
             J = np.asarray(jac(mp)).reshape(-1, 2, 2)
             step = np.linalg.solve(J, r[..., None])[..., 0]
-            loc = np.clip(loc - step, -1.0, 2.0)  # far outside: another candidate's point
-            if np.abs(step).max() < tol:
+            # far outside the element: the point is another candidate's
+            loc[active] = np.clip(loc[active] - step, -1.0, 2.0)
+            active = active[~(np.abs(step).max(axis=1) < tol)]  # NaN: stopped, not found
+            if not len(active):
                 break
-        r = np.asarray(pos(mesh_points(mesh, els, loc))).reshape(-1, 2) - points[todo]
+        mp = mesh_points(mesh, els, loc)
+        r = np.asarray(pos(mp)).reshape(-1, 2) - points[todo]
+        J = np.asarray(jac(mp)).reshape(-1, 2, 2)
         lam = np.column_stack([loc, 1 - loc.sum(axis=1)]).min(axis=1)
         scale = np.sqrt(np.abs(np.linalg.det(J)))  # element size
         found = (lam >= -inside_tol) & (np.hypot(*r.T) <= 1e-8 * scale + 1e-14)
@@ -321,6 +326,14 @@ class StateTransfer:
         vals = np.zeros((len(self.xy), cf.dim))
         if sel.any():
             vals[sel] = np.asarray(cf(self.points[sel])).reshape(int(sel.sum()), cf.dim)
+        bad = ~np.isfinite(vals).all(axis=1)
+        if bad.any():
+            from .errors import RemeshFailed
+
+            i = int(np.flatnonzero(bad)[0])
+            raise RemeshFailed(f"{int(bad.sum())} non-finite values of the old state at the "
+                               f"new mesh's points, the first at {tuple(self.xy[i].round(5))} "
+                               f"in {self.material[i]!r}")
         return vals
 
     def project(self, values: np.ndarray, gf, regions: str | None = None,

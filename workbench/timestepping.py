@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from .errors import NewtonDivergence
+from .errors import NewtonDivergence, NumericalError
 
 SCHEMES = ("implicit_euler", "crank_nicolson", "shifted_crank_nicolson")
 
@@ -211,7 +211,12 @@ class TimeLoop:
             if progress is not None:
                 progress(t, self.t_end)
             if remesh is not None and step < n:
-                new = remesh(problem, step, t)
+                try:
+                    new = remesh(problem, step, t)
+                except NumericalError as err:  # raised without the time it happened at
+                    err.time, err.step = t, step
+                    err.args = (err.describe(),)
+                    raise
                 if new is not None:
                     problem, recent = new, []
                     self.log.remeshes += 1
