@@ -397,7 +397,8 @@ class StateTransfer:
         on its Dirichlet boundaries, the pressure over the fluid; the
         displacement starts from zero (the new mesh is the current
         configuration).  Both time levels are the carried-over state, with the
-        old problem's time, step and theta; the next step is not extrapolated.
+        old problem's time, time step and theta; the next step is not
+        extrapolated.
         """
         new.gfu.vec[:] = 0.0
         new.time.Set(old.time.Get())
