@@ -688,8 +688,8 @@ def run(config: Config, progress=None, out_dir=None):
         d = problem.component("d")
         new_mesh = rm.remesh(problem.mesh, d, c.order, element_sizes(c))
         transfer = rm.StateTransfer(problem.mesh, d, new_mesh, 2 * c.order)
-        solid = "|".join(r for r in element_sizes(c) if r != "fluid")
-        F_ref = transfer.reference_gradient_field(solid, c.order, state["F_ref"])
+        F_ref = transfer.reference_gradient_field(problem.solid.region, c.order,
+                                                  state["F_ref"])
         _, new, _ = build(c, speed, mesh=new_mesh, F_ref=F_ref)
         transfer.carry_over(problem, new)
         markers.move(d, new_mesh)

@@ -322,7 +322,8 @@ class StateTransfer:
         import re
 
         sel = (np.ones(len(self.xy), dtype=bool) if regions is None
-               else np.array([re.fullmatch(regions, m) is not None for m in self.material]))
+               else np.isin(self.material, [m for m in np.unique(self.material)
+                                            if re.fullmatch(regions, m)]))
         vals = np.zeros((len(self.xy), cf.dim))
         if sel.any():
             vals[sel] = np.asarray(cf(self.points[sel])).reshape(int(sel.sum()), cf.dim)
