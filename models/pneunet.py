@@ -838,7 +838,6 @@ def run(config: Config, progress=None, out_dir=None):
     probes = _Probes(config, problem)
     pairs = gap_pairs(config)
     gaps = GapMonitor(mesh, pairs, "silicone", min_gap=gap_limit(config)) if pairs else None
-    gravity_tip = {}
 
     def initial(log):
         static = build_problem(config, mesh, steady=True, air_as_solid=True)
@@ -846,7 +845,7 @@ def run(config: Config, progress=None, out_dir=None):
                      first_increment=GRAVITY_FIRST_INCREMENT)
         _copy_state(static, problem)
         problem.relax_extension()
-        gravity_tip["dy"] = float(tip(problem.component("d"))[1])
+        rec.extra["tip_dy_gravity"] = float(tip(problem.component("d"))[1])
 
     def record(step: int, t: float) -> None:
         d = problem.component("d")
@@ -862,7 +861,7 @@ def run(config: Config, progress=None, out_dir=None):
         t = series["time"]
         k = int(np.argmin(np.abs(t - config.ramp_time)))
         out = {"tip_dx": float(series["tip_dx"][k]), "tip_dy": float(series["tip_dy"][k]),
-               "tip_dy_gravity": gravity_tip.get("dy"),
+               "tip_dy_gravity": rec.extra.get("tip_dy_gravity"),
                "peak_pressure": float(series["inlet_pressure"][k])}
         for key in ("dP_ave", "dP_first", "dP_last"):
             out[f"{key}_max"] = float(np.max(series[key]))

@@ -99,15 +99,32 @@ def cmd_show(args) -> int:
     return EXIT_OK
 
 
+def _run_values(scene, args, resume) -> dict:
+    """The parameters of a run: ``--set`` values, over those of the checkpoint resumed
+    (which must then agree with them; :meth:`Checkpoint.check_matches` says where not)."""
+    values = _parse_sets(args.set)
+    if resume is None:
+        return values
+    if resume.scene != scene.name:
+        raise InputError("--resume", args.resume, f"a checkpoint of scene {scene.name!r} "
+                         f"(this one is of {resume.scene!r})")
+    known = {s["name"] for s in scene.schema()["parameters"]}
+    return {**{k: v for k, v in resume.params.items() if k in known}, **values}
+
+
 def cmd_run(args) -> int:
+    from .runner import checkpointing
+
     scene = _scene(args.scene)
-    config = scene.make_config(_parse_sets(args.set))
     out_dir = Path(args.out) if args.out else None
     bar = TimeBar(enabled=not args.quiet)
     # a batch system's SIGTERM stops the run like Ctrl-C: the steps done are written
     signal.signal(signal.SIGTERM, _raise_interrupt)
+    config = None
     try:
-        with threads(args.threads):
+        with checkpointing(args.checkpoint, args.checkpoint_every, args.resume) as ck, \
+                threads(args.threads):
+            config = scene.make_config(_run_values(scene, args, ck.resume))
             result = scene.run(config, progress=bar, out_dir=out_dir)
         code = EXIT_OK
     except KeyboardInterrupt as err:
@@ -116,7 +133,7 @@ def cmd_run(args) -> int:
         if result is None:  # before the first step: nothing to keep
             from .result import Result
 
-            result = Result(scene=scene.name, params=scene.params_of(config),
+            result = Result(scene=scene.name, params=scene.params_of(config) if config else {},
                             status="interrupted")
         code = EXIT_INTERRUPTED
     except NumericalError as err:
@@ -126,8 +143,8 @@ def cmd_run(args) -> int:
         if result is None:
             from .result import Result
 
-            result = Result(scene=scene.name, params=scene.params_of(config), status="failed",
-                            error=err.to_dict())
+            result = Result(scene=scene.name, params=scene.params_of(config) if config else {},
+                            status="failed", error=err.to_dict())
         code = EXIT_NUMERICAL
     finally:
         bar.close()
@@ -162,6 +179,14 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--threads", type=int, default=None, metavar="N",
                    help="threads for assembly and factorisation (default: all cores, "
                         "or FSI_WORKBENCH_THREADS)")
+    s.add_argument("--checkpoint", metavar="FILE",
+                   help="write the run's state to this HDF5 file after step 0, then at most "
+                        "every --checkpoint-every seconds and after the last step")
+    s.add_argument("--checkpoint-every", type=float, default=60.0, metavar="SECONDS",
+                   help="least wall time between two checkpoints (default 60)")
+    s.add_argument("--resume", metavar="FILE",
+                   help="go on from a checkpoint (its parameters unless --set repeats them; "
+                        "may be the --checkpoint file itself)")
     s.set_defaults(func=cmd_run)
     return p
 

@@ -11,13 +11,17 @@ from __future__ import annotations
 
 import platform
 import time as _time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from contextvars import ContextVar
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .errors import NumericalError
+from .checkpoint import Checkpoint, mesh_fingerprint, problem_state, restore_problem_state
+from .errors import InputError, NumericalError
 from .quantities import PointEvaluator, periodic_statistics
 from .result import Result
 from .timestepping import SolveLog, TimeLoop, solve_steady
@@ -54,6 +58,10 @@ class Recorder:
         self.out_dir = Path(out_dir) if out_dir is not None else None
         self.rows: dict[str, list[float]] = {}
         self.solver: dict[str, list[int]] = {}
+        #: scalars a scene computes once and needs for its quantities (e.g. from a
+        #: preload step); kept in checkpoints, so a resumed run has them too
+        self.extra: dict[str, Any] = {}
+        self._vtk_name = "fields"
         self.vtk_every = vtk_every
         self._vtk = None
         self._meshes = 0  # meshes switched to (Recorder.switch)
@@ -68,6 +76,16 @@ class Recorder:
         self.problem = problem
         self._meshes += 1
         if self._vtk is not None:
+            self._vtk = self._make_vtk()
+
+    def resume(self, ck: Checkpoint) -> None:
+        """Take the series and scalars of a checkpoint; VTK goes on in
+        ``fields_from_<step>.pvd`` (the files before it are the earlier run's)."""
+        self.rows = {k: list(v) for k, v in ck.rows.items()}
+        self.solver = {k: list(v) for k, v in ck.solver.items()}
+        self.extra.update(ck.extra)
+        if self._vtk is not None:
+            self._vtk_name = f"fields_from_{ck.step}"
             self._vtk = self._make_vtk()
 
     def point(self, xy) -> PointEvaluator:
@@ -108,9 +126,46 @@ class Recorder:
             coefs.append(p.component(name))
             names.append({"v": "velocity", "p": "pressure", "d": "displacement"}[name])
         self.out_dir.mkdir(parents=True, exist_ok=True)
-        name = "fields" if not self._meshes else f"fields_{self._meshes}"
+        name = self._vtk_name if not self._meshes else f"{self._vtk_name}_{self._meshes}"
         return VTKOutput(p.mesh, coefs=coefs, names=names,
                          filename=str(self.out_dir / name), subdivision=p.order - 1)
+
+
+@dataclass
+class Checkpointing:
+    """Where a run writes its checkpoints and which one it resumes from
+    (:mod:`workbench.checkpoint`); set with :func:`checkpointing`."""
+
+    path: Path | None = None  # write checkpoints here (None: none)
+    every_s: float = 60.0  # at most one per this much wall time; step 0 and the last always
+    resume: Checkpoint | None = None
+    resume_path: Path | None = None
+
+
+_CHECKPOINTING: ContextVar[Checkpointing | None] = ContextVar("checkpointing", default=None)
+
+
+@contextmanager
+def checkpointing(path=None, every_s: float = 60.0, resume=None) -> Iterator[Checkpointing]:
+    """Runs inside this context write checkpoints to ``path`` and/or resume from the
+    checkpoint file ``resume`` (both may name the same file).
+
+    Checkpoints are written after the static initial state (step 0), after
+    the recorded steps once ``every_s`` seconds of wall time have passed
+    since the last one, and after the last step.  The scene is not told:
+    :func:`finish_run` does the work, so every scene that runs on one mesh
+    can be checkpointed.
+    """
+    if every_s < 0 or not np.isfinite(every_s):
+        raise InputError("--checkpoint-every", every_s, "a number of seconds >= 0")
+    ck = Checkpointing(path=Path(path) if path is not None else None, every_s=float(every_s),
+                       resume=Checkpoint.read(resume) if resume is not None else None,
+                       resume_path=Path(resume) if resume is not None else None)
+    token = _CHECKPOINTING.set(ck)
+    try:
+        yield ck
+    finally:
+        _CHECKPOINTING.reset(token)
 
 
 def finish_run(rec: Recorder, config, record: Callable[[int, float], None],
@@ -143,13 +198,47 @@ def finish_run(rec: Recorder, config, record: Callable[[int, float], None],
                             "versions": versions(), "steady": bool(config.steady)}
     if reference:
         meta["reference"] = reference
+    ck = _CHECKPOINTING.get()
+    if ck is not None and (ck.path is not None or ck.resume is not None):
+        flag = "--resume" if ck.resume is not None else "--checkpoint"
+        if config.steady:
+            raise InputError(flag, rec.scene, "a time-dependent run (a steady one has no "
+                             "steps to go on from)")
+        if remesh is not None:
+            raise InputError(flag, rec.scene, "a run on one mesh (a run that may remesh "
+                             "cannot be checkpointed)")
+    else:
+        ck = None
+    earlier = 0.0  # wall time of the processes before a resumed one
+    segments: list[float] = []
+
+    def wall() -> float:
+        return earlier + _time.perf_counter() - wall0
 
     def result(status: str, error=None) -> Result:
         series = rec.series()
         q = quantities(series) if series and status == "succeeded" else {}
-        meta.update(log.to_dict(), wall_time_s=_time.perf_counter() - wall0)
+        mine = _time.perf_counter() - wall0  # this process's part
+        meta.update(log.to_dict(), wall_time_s=earlier + mine)
+        if segments:
+            meta["wall_time_segments_s"] = [*segments, mine]
         return Result(scene=rec.scene, params=rec.params, quantities=q, series=series,
                       metadata=dict(meta), status=status, error=error)
+
+    last_written = [-np.inf]
+
+    def write_checkpoint(step: int, t: float, loop: TimeLoop, final: bool = False) -> None:
+        now = _time.perf_counter()
+        if ck is None or ck.path is None:
+            return
+        if step > 0 and not final and now - last_written[0] < ck.every_s:
+            return
+        Checkpoint(scene=rec.scene, params=rec.params, step=step, time=t,
+                   wall_time_s=wall(), fingerprint=mesh_fingerprint(problem),
+                   problem=problem_state(problem), loop=loop.controller_state(),
+                   log=dict(vars(log)), rows=rec.rows, solver=rec.solver, extra=rec.extra,
+                   segments=segments).write(ck.path)
+        last_written[0] = _time.perf_counter()
 
     def record_with_solver(step: int, t: float) -> None:
         record(step, t)
@@ -162,14 +251,35 @@ def finish_run(rec: Recorder, config, record: Callable[[int, float], None],
             solve_steady(problem, log)
             record(0, 0.0)
         else:
-            if initial is not None:
-                initial(log)
-            record_with_solver(0, 0.0)
             loop = TimeLoop(dt=config.time_step, t_end=config.t_end,
                             scheme=config.time_scheme, shift=config.theta_shift, log=log,
                             max_halvings=getattr(config, "max_halvings", 0))
+            first_step = 1
+            if ck is not None and ck.resume is not None:
+                r = ck.resume
+                r.check_matches(rec.scene, rec.params, problem)
+                restore_problem_state(problem, r.problem)
+                rec.resume(r)
+                for k, v in r.log.items():
+                    setattr(log, k, v)
+                loop.set_controller_state(r.loop)
+                first_step, earlier = r.step + 1, r.wall_time_s
+                segments = [*r.segments, r.wall_time_s - sum(r.segments)]
+                meta["resumed"] = {"checkpoint": str(ck.resume_path), "step": r.step,
+                                   "time": r.time}
+            else:
+                if initial is not None:
+                    initial(log)
+                record_with_solver(0, 0.0)
+                write_checkpoint(0, 0.0, loop)
             meta.update(dt=loop.dt, t_end=loop.t_end, time_scheme=loop.scheme)
             t_loop = _time.perf_counter()
+
+            def after_step(step: int, t: float) -> None:
+                record_with_solver(step, t)
+                write_checkpoint(step, t, loop, final=step == n_final)
+
+            n_final = loop.last_step(problem.time.Get(), first_step)
 
             def switch(old, step, t):
                 new = remesh(old, step, t)
@@ -177,11 +287,13 @@ def finish_run(rec: Recorder, config, record: Callable[[int, float], None],
                     rec.switch(new)
                 return new
 
-            problem = loop.run(problem, record_with_solver, progress, check=check,
-                               remesh=switch if remesh is not None else None)
+            problem = loop.run(problem, after_step if ck is not None else record_with_solver,
+                               progress, check=check,
+                               remesh=switch if remesh is not None else None,
+                               first_step=first_step)
             if log.remeshes:
                 meta["ndof_final"] = problem.ndof
-            per_step = (_time.perf_counter() - t_loop) / max(log.steps, 1)
+            per_step = (_time.perf_counter() - t_loop) / max(log.steps - first_step + 1, 1)
             irreducible = problem.newton.time_irreducible()
             meta.update(wall_per_step_s=per_step, irreducible_step_s=irreducible,
                         step_cost_ratio=per_step / irreducible,

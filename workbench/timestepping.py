@@ -173,10 +173,28 @@ class TimeLoop:
         """Steps from ``t_start`` to ``t_end`` (at least one)."""
         return max(1, int(round((self.t_end - t_start) / self.dt)))
 
+    def last_step(self, t: float, first_step: int = 1) -> int:
+        """Number of the last step of a run that takes step ``first_step`` from ``t``
+        (a resumed run, ``first_step`` > 1, may have none left)."""
+        if first_step == 1:
+            return self.n_steps(t)
+        return first_step - 1 + max(0, int(round((self.t_end - t) / self.dt)))
+
+    def controller_state(self) -> dict:
+        """The step control's state (sub-step level and streaks), for a checkpoint."""
+        return {"level": self._level, "streak": self._streak, "grow_after": self._grow_after,
+                "grown": self._grown}
+
+    def set_controller_state(self, state: dict) -> None:
+        """Take the step control's state from :meth:`controller_state` (a resumed run)."""
+        self._level, self._streak = int(state["level"]), int(state["streak"])
+        self._grow_after, self._grown = int(state["grow_after"]), bool(state["grown"])
+
     def run(self, problem, after_step: Callable[[int, float], None],
             progress: Callable[[float, float], None] | None = None,
             check: Callable[[int, float], None] | None = None,
-            remesh: Callable[[object, int, float], object | None] | None = None):
+            remesh: Callable[[object, int, float], object | None] | None = None,
+            first_step: int = 1):
         """Integrate; ``after_step(step, t)`` records quantities after each step.
 
         Every step checks the mesh map; a failure raises a
@@ -189,12 +207,18 @@ class TimeLoop:
         return a new problem that carries the state on (a remeshed one,
         :mod:`workbench.remesh`); the loop goes on with it.  Returns the
         problem the loop ended with.
+
+        ``first_step`` > 1 goes on with a run resumed after step
+        ``first_step - 1`` (:mod:`workbench.checkpoint`): the steps keep their
+        numbers, and the step control goes on from the state given to
+        :meth:`set_controller_state`.
         """
         t = problem.time.Get()
         recent: list[tuple[float, tuple[float, ...]]] = []  # det F min of the last steps
-        self._level, self._streak, self._grow_after, self._grown = 0, 0, GROW_AFTER, False
-        n = self.n_steps(t)
-        for step in range(1, n + 1):
+        if first_step == 1:
+            self._level, self._streak, self._grow_after, self._grown = 0, 0, GROW_AFTER, False
+        n = self.last_step(t, first_step)
+        for step in range(first_step, n + 1):
             t_new = t + self.dt
             try:
                 self._advance(problem, t, self.dt, step, check)

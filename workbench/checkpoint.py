@@ -1,0 +1,156 @@
+"""Checkpoints of a time-dependent run, and resuming from them.
+
+A run that is longer than a batch allocation (or a working session) can
+write its state after the recorded steps and go on later in another
+process from the last one written:
+
+    python -m workbench run pneunet --set variant=full3d ... --checkpoint run.ckpt.h5
+    python -m workbench run pneunet --resume run.ckpt.h5 --checkpoint run.ckpt.h5
+
+A checkpoint holds what the time loop needs to take the next step exactly
+as the uninterrupted run would: both time levels of the solution vector,
+the time data, the step controller's sub-step level (the halved steps it
+keeps), the solver statistics, the series recorded so far, the scene's own
+scalars (:attr:`workbench.runner.Recorder.extra`, e.g. the gravity sag of
+the pneunet actuator) and the wall time spent.  It does not hold the mesh:
+the scene rebuilds it from the parameters, and the resumed run checks that
+it is the same mesh (unknowns, vertices, a hash of the vertex coordinates)
+before it loads a vector into it.  Newton's factorisation is not kept: the
+first step after resuming assembles a fresh Jacobian, so iteration counts
+can differ from the uninterrupted run's; the states agree to the Newton
+tolerance.
+
+The file is HDF5 (the vectors and series as datasets, the rest as JSON
+attributes), written to a temporary name and renamed, so a process killed
+while writing leaves the previous checkpoint intact.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import InputError
+from .result import _clean
+
+#: Format of the checkpoint files; a reader refuses any other.
+FORMAT = 1
+
+
+def mesh_fingerprint(problem) -> dict[str, Any]:
+    """What identifies a problem's discretisation: unknowns, vertices, elements and a
+    hash of the vertex coordinates (rounded to 1e-12 m)."""
+    mesh = problem.mesh
+    pts = np.array([v.point for v in mesh.vertices], dtype=float)
+    digest = hashlib.sha1(np.round(pts, 12).tobytes()).hexdigest()
+    return {"ndof": int(problem.ndof), "vertices": int(mesh.nv), "elements": int(mesh.ne),
+            "coordinates_sha1": digest}
+
+
+@dataclass
+class Checkpoint:
+    """The state of a run after a recorded step (see the module docstring)."""
+
+    scene: str
+    params: dict[str, Any]
+    step: int
+    time: float
+    wall_time_s: float
+    fingerprint: dict[str, Any]
+    problem: dict[str, Any]  # time levels: vectors "new", "old" and the time data
+    loop: dict[str, Any]  # TimeLoop.controller_state()
+    log: dict[str, Any]  # SolveLog fields
+    rows: dict[str, list[float]] = field(default_factory=dict)
+    solver: dict[str, list[int]] = field(default_factory=dict)
+    extra: dict[str, Any] = field(default_factory=dict)
+    segments: list[float] = field(default_factory=list)  # wall time of earlier processes
+
+    def write(self, path: str | Path) -> Path:
+        """Write atomically: to ``<path>.tmp``, then renamed over ``path``."""
+        import h5py
+
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(path.name + ".tmp")
+        with h5py.File(tmp, "w") as f:
+            f.attrs["format"] = FORMAT
+            for key in ("scene", "params", "step", "time", "wall_time_s", "fingerprint",
+                        "loop", "log", "extra", "segments"):
+                f.attrs[key] = json.dumps(_clean(getattr(self, key)))
+            f.attrs["problem"] = json.dumps({k: v for k, v in self.problem.items()
+                                             if k not in ("new", "old")})
+            f.create_dataset("state/new", data=self.problem["new"])
+            f.create_dataset("state/old", data=self.problem["old"])
+            for group, columns in (("rows", self.rows), ("solver", self.solver)):
+                g = f.create_group(group)
+                for name, values in columns.items():
+                    g.create_dataset(name, data=np.asarray(values, dtype=float))
+        os.replace(tmp, path)
+        return path
+
+    @classmethod
+    def read(cls, path: str | Path, param: str = "--resume") -> Checkpoint:
+        """Read a checkpoint; a missing or foreign file is an :class:`InputError` on ``param``."""
+        import h5py
+
+        path = Path(path)
+        if not path.is_file():
+            raise InputError(param, str(path), "an existing checkpoint file (--checkpoint)")
+        try:
+            with h5py.File(path, "r") as f:
+                fmt = int(f.attrs.get("format", -1))
+                if fmt != FORMAT:
+                    raise InputError(param, str(path),
+                                     f"a checkpoint of format {FORMAT} (this file: {fmt})")
+                a = {k: json.loads(f.attrs[k]) for k in
+                     ("scene", "params", "step", "time", "wall_time_s", "fingerprint",
+                      "loop", "log", "extra", "segments", "problem")}
+                problem = {**a.pop("problem"), "new": np.array(f["state/new"]),
+                           "old": np.array(f["state/old"])}
+                rows = {k: [float(x) for x in v] for k, v in f["rows"].items()}
+                solver = {k: [int(x) for x in v] for k, v in f["solver"].items()}
+        except OSError as err:
+            raise InputError(param, str(path), f"a readable HDF5 checkpoint ({err})") from None
+        return cls(problem=problem, rows=rows, solver=solver, **a)
+
+    def check_matches(self, scene: str, params: dict[str, Any], problem,
+                      param: str = "--resume") -> None:
+        """Raise :class:`InputError` unless this is a checkpoint of the same run and mesh."""
+        if self.scene != scene:
+            raise InputError(param, self.scene, f"a checkpoint of scene {scene!r}")
+        for name in sorted(set(params) | set(self.params)):
+            mine, theirs = _clean(params.get(name)), self.params.get(name)
+            if mine != theirs:
+                raise InputError(name, mine, f"the checkpoint's value {theirs!r} "
+                                 f"(a resumed run keeps the parameters it was started with)")
+        now = mesh_fingerprint(problem)
+        if now != self.fingerprint:
+            diff = ", ".join(f"{k} {now[k]} (checkpoint: {self.fingerprint.get(k)})"
+                             for k in now if now[k] != self.fingerprint.get(k))
+            raise InputError(param, self.scene, "a checkpoint of the mesh this run builds; "
+                             f"this one differs: {diff}")
+
+
+def problem_state(problem) -> dict[str, Any]:
+    """Both time levels and the time data of a problem as arrays and numbers."""
+    (new, old), t, t_old, dt, theta, have_previous = problem.save_state()
+    return {"new": np.array(new.FV().NumPy()), "old": np.array(old.FV().NumPy()),
+            "time": t, "time_old": t_old, "dt": dt, "theta": theta,
+            "have_previous": bool(have_previous)}
+
+
+def restore_problem_state(problem, state: dict[str, Any]) -> None:
+    """Load a :func:`problem_state` into a problem of the same discretisation."""
+    vecs = []
+    for key in ("new", "old"):
+        v = problem.gfu.vec.CreateVector()
+        v.FV().NumPy()[:] = state[key]
+        vecs.append(v)
+    problem.restore_state((vecs, state["time"], state["time_old"], state["dt"], state["theta"],
+                           state["have_previous"]))
