@@ -212,3 +212,38 @@ def test_swapped_solid_rows_give_the_same_motion():
     assert tips_ref[-1] < -1e-3  # the beam has moved
     assert np.max(np.abs(tips - tips_ref)) < 1e-9 * np.max(np.abs(tips_ref))
     assert np.max(np.abs(x - x_ref)) < 1e-8 * np.max(np.abs(x_ref))
+
+
+def test_a_run_resumed_inside_a_halved_step_ends_where_the_whole_run_ends():
+    # the beam of the test above halves its first steps; stop it after the first
+    # converged half of step 2, load that state into a fresh problem and go on
+    from workbench.checkpoint import problem_state, restore_problem_state
+
+    whole = _beam(7)
+    TimeLoop(dt=0.1, t_end=0.4, scheme="implicit_euler", max_halvings=3).run(
+        whole, lambda s, t: None)
+    saved = {}
+
+    def stop(step, t):
+        if step == 2:
+            saved.update(problem=problem_state(first), loop=loop.controller_state(), t=t)
+            raise KeyboardInterrupt
+
+    first = _beam(7)
+    loop = TimeLoop(dt=0.1, t_end=0.4, scheme="implicit_euler", max_halvings=3,
+                    on_substep=stop)
+    with pytest.raises(KeyboardInterrupt):
+        loop.run(first, lambda s, t: None)
+    assert 0.1 < saved["t"] < 0.2 and saved["loop"]["done"] > 0
+    resumed = _beam(7)
+    restore_problem_state(resumed, saved["problem"])
+    again = TimeLoop(dt=0.1, t_end=0.4, scheme="implicit_euler", max_halvings=3)
+    again.set_controller_state(saved["loop"])
+    rows = []
+    again.run(resumed, lambda s, t: rows.append((s, t)), first_step=2)
+    assert [s for s, _ in rows] == [2, 3, 4]
+    assert [t for _, t in rows] == pytest.approx([0.2, 0.3, 0.4])
+    tip = whole.mesh(1.0, 0.05)
+    uy, uy_resumed = whole.component("d")(tip)[1], resumed.component("d")(tip)[1]
+    assert uy < -0.01
+    assert abs(uy_resumed - uy) < 1e-9 * abs(uy)

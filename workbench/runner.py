@@ -227,14 +227,16 @@ def finish_run(rec: Recorder, config, record: Callable[[int, float], None],
 
     last_written = [-np.inf]
 
-    def write_checkpoint(step: int, t: float, loop: TimeLoop, final: bool = False) -> None:
-        now = _time.perf_counter()
+    fingerprint = mesh_fingerprint(problem) if ck is not None else None
+
+    def write_checkpoint(step: int, t: float, loop: TimeLoop, force: bool = False) -> None:
+        """The state after recorded step ``step`` (or inside the next one, at ``t``)."""
         if ck is None or ck.path is None:
             return
-        if step > 0 and not final and now - last_written[0] < ck.every_s:
+        if not force and _time.perf_counter() - last_written[0] < ck.every_s:
             return
         Checkpoint(scene=rec.scene, params=rec.params, step=step, time=t,
-                   wall_time_s=wall(), fingerprint=mesh_fingerprint(problem),
+                   wall_time_s=wall(), fingerprint=fingerprint,
                    problem=problem_state(problem), loop=loop.controller_state(),
                    log=dict(vars(log)), rows=rec.rows, solver=rec.solver, extra=rec.extra,
                    segments=segments).write(ck.path)
@@ -271,15 +273,16 @@ def finish_run(rec: Recorder, config, record: Callable[[int, float], None],
                 if initial is not None:
                     initial(log)
                 record_with_solver(0, 0.0)
-                write_checkpoint(0, 0.0, loop)
+                write_checkpoint(0, 0.0, loop, force=True)
             meta.update(dt=loop.dt, t_end=loop.t_end, time_scheme=loop.scheme)
             t_loop = _time.perf_counter()
 
             def after_step(step: int, t: float) -> None:
                 record_with_solver(step, t)
-                write_checkpoint(step, t, loop, final=step == n_final)
+                write_checkpoint(step, t, loop, force=t > loop.t_end - 0.5 * loop.dt)
 
-            n_final = loop.last_step(problem.time.Get(), first_step)
+            if ck is not None:  # inside a step: the recorded steps are those before it
+                loop.on_substep = lambda step, t: write_checkpoint(step - 1, t, loop)
 
             def switch(old, step, t):
                 new = remesh(old, step, t)

@@ -168,6 +168,13 @@ class TimeLoop:
     _streak: int = field(default=0, init=False, repr=False)
     _grow_after: int = field(default=0, init=False, repr=False)
     _grown: bool = field(default=False, init=False, repr=False)
+    #: ``on_substep(step, t)`` is called after every converged sub-step that ends inside
+    #: a step (a checkpoint there resumes inside the step: :meth:`controller_state`
+    #: holds the position)
+    on_substep: Callable[[int, float], None] | None = None
+    # the step being taken: its start time and the part done, in shortest sub-steps
+    _start: float = field(default=0.0, init=False, repr=False)
+    _done: int = field(default=0, init=False, repr=False)
 
     def n_steps(self, t_start: float = 0.0) -> int:
         """Steps from ``t_start`` to ``t_end`` (at least one)."""
@@ -181,14 +188,19 @@ class TimeLoop:
         return first_step - 1 + max(0, int(round((self.t_end - t) / self.dt)))
 
     def controller_state(self) -> dict:
-        """The step control's state (sub-step level and streaks), for a checkpoint."""
+        """The step control's state (sub-step level and streaks, the position inside the
+        step being taken), for a checkpoint."""
         return {"level": self._level, "streak": self._streak, "grow_after": self._grow_after,
-                "grown": self._grown}
+                "grown": self._grown, "step_start": self._start, "done": self._done,
+                "max_halvings": self.max_halvings}
 
     def set_controller_state(self, state: dict) -> None:
         """Take the step control's state from :meth:`controller_state` (a resumed run)."""
         self._level, self._streak = int(state["level"]), int(state["streak"])
         self._grow_after, self._grown = int(state["grow_after"]), bool(state["grown"])
+        self._start, self._done = float(state.get("step_start", 0.0)), int(state.get("done", 0))
+        if self._done and int(state["max_halvings"]) != self.max_halvings:
+            raise ValueError("a position inside a step needs the same max_halvings")
 
     def run(self, problem, after_step: Callable[[int, float], None],
             progress: Callable[[float, float], None] | None = None,
@@ -209,14 +221,17 @@ class TimeLoop:
         problem the loop ended with.
 
         ``first_step`` > 1 goes on with a run resumed after step
-        ``first_step - 1`` (:mod:`workbench.checkpoint`): the steps keep their
-        numbers, and the step control goes on from the state given to
-        :meth:`set_controller_state`.
+        ``first_step - 1`` (:mod:`workbench.checkpoint`), or inside step
+        ``first_step``: the steps keep their numbers, and the step control
+        goes on from the state given to :meth:`set_controller_state`.
         """
         t = problem.time.Get()
         recent: list[tuple[float, tuple[float, ...]]] = []  # det F min of the last steps
         if first_step == 1:
             self._level, self._streak, self._grow_after, self._grown = 0, 0, GROW_AFTER, False
+            self._done = 0
+        elif self._done:  # resumed inside a step
+            t = self._start
         n = self.last_step(t, first_step)
         for step in range(first_step, n + 1):
             t_new = t + self.dt
@@ -249,7 +264,7 @@ class TimeLoop:
     def _advance(self, problem, t: float, dt: float, step: int, check=None) -> None:
         """One full step from t to t + dt in sub-steps of dt / 2**level (see ``max_halvings``)."""
         finest = 2**self.max_halvings  # positions in units of the shortest sub-step
-        done = 0
+        done, self._start = self._done, t  # done > 0: resumed inside the step
         while done < finest:
             level = self._level
             size = finest >> level
@@ -283,6 +298,9 @@ class TimeLoop:
             self._streak, self._grown = self._streak + 1, False
             if level > 0 and self._streak >= self._grow_after and done % (2 * size) == 0:
                 self._level, self._streak, self._grown = level - 1, 0, True
+            self._done = done % finest
+            if self._done and self.on_substep is not None:
+                self.on_substep(step, t + dt * done / finest)
 
 
 #: Sub-steps in a row that converge before :class:`TimeLoop` tries one twice as long.
