@@ -147,7 +147,11 @@ class TimeLoop:
         on the grid of the longer sub-steps, so every full step is met
         exactly).  A longer sub-step that diverges again doubles the number
         of converged ones asked for before the next try (up to
-        :data:`GROW_AFTER_MAX`).  Retrying every full step first at dt and
+        :data:`GROW_AFTER_MAX`); so does one that fails within its first
+        :data:`GROW_AFTER` sub-steps (measured on the eleven-chamber 3D
+        PneuNets actuator past 30 kPa: each of ten longer sub-steps converged
+        once, with 10-15 factorisations, and failed at the next).  Retrying
+        every full step first at dt and
         then in recursive halves would pay for the same failed attempts at
         every step of a stretch that needs the shorter sub-step (the
         PneuNets actuator's chambers under a rising pressure: about one
@@ -163,7 +167,8 @@ class TimeLoop:
     log: SolveLog = field(default_factory=SolveLog)
     max_halvings: int = 0
     # step control state: sub-step level (length dt / 2**level), converged sub-steps in
-    # a row at it, how many are asked for before growing, whether the last one grew
+    # a row at it, how many are asked for before growing, whether it grew to this level
+    # and has not yet converged GROW_AFTER sub-steps at it
     _level: int = field(default=0, init=False, repr=False)
     _streak: int = field(default=0, init=False, repr=False)
     _grow_after: int = field(default=0, init=False, repr=False)
@@ -293,9 +298,9 @@ class TimeLoop:
                 self.log.substeps += 1
                 if check is not None and done < finest:
                     check(step, t + dt * done / finest)
-            if self._grown:
-                self._grow_after = GROW_AFTER
-            self._streak, self._grown = self._streak + 1, False
+            self._streak += 1
+            if self._grown and self._streak >= GROW_AFTER:  # the longer sub-step holds
+                self._grow_after, self._grown = GROW_AFTER, False
             if level > 0 and self._streak >= self._grow_after and done % (2 * size) == 0:
                 self._level, self._streak, self._grown = level - 1, 0, True
             self._done = done % finest
