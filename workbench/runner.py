@@ -151,8 +151,9 @@ def checkpointing(path=None, every_s: float = 60.0, resume=None) -> Iterator[Che
     checkpoint file ``resume`` (both may name the same file).
 
     Checkpoints are written after the static initial state (step 0), after
-    the recorded steps once ``every_s`` seconds of wall time have passed
-    since the last one, and after the last step.  The scene is not told:
+    a step or a converged sub-step inside a halved one once ``every_s``
+    seconds of wall time have passed since the last one, and after the last
+    step.  The scene is not told:
     :func:`finish_run` does the work, so every scene that runs on one mesh
     can be checkpointed.
     """
@@ -226,7 +227,6 @@ def finish_run(rec: Recorder, config, record: Callable[[int, float], None],
                       metadata=dict(meta), status=status, error=error)
 
     last_written = [-np.inf]
-
     fingerprint = mesh_fingerprint(problem) if ck is not None else None
 
     def write_checkpoint(step: int, t: float, loop: TimeLoop, force: bool = False) -> None:
