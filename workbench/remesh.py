@@ -146,8 +146,7 @@ def current_geometry(mesh, d, maxh: Mapping[str, float] | None = None,
     Regions keep their material names and get the element size
     ``maxh[name]`` (where given; at least the region's longest boundary edge,
     so that the edges are kept and the boundary is not refined by every
-    remeshing); boundaries keep their names.  Returns
-    ``(geometry, domains)``, ``domains`` the material names by domain number - 1.
+    remeshing); boundaries keep their names.
     """
     from netgen.geom2d import SplineGeometry
 
@@ -194,7 +193,7 @@ def current_geometry(mesh, d, maxh: Mapping[str, float] | None = None,
             # an edge the solid stretched beyond maxh is kept whole, not split: else
             # every remeshing would add boundary edges and none would take them away
             geo.SetDomainMaxH(k, max(float(maxh[m]), 1.02 * longest.get(m, 0.0)))
-    return geo, domains
+    return geo
 
 
 def remesh(mesh, d, order: int, maxh: Mapping[str, float], grading: float = 0.3):
@@ -202,7 +201,7 @@ def remesh(mesh, d, order: int, maxh: Mapping[str, float], grading: float = 0.3)
     to ``order``, with element sizes ``maxh`` by material (see :func:`current_geometry`)."""
     from ngsolve import Mesh
 
-    geo, _ = current_geometry(mesh, d, maxh)
+    geo = current_geometry(mesh, d, maxh)
     new = Mesh(geo.GenerateMesh(maxh=max(maxh.values()), grading=grading))
     new.Curve(order)
     return new
