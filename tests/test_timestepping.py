@@ -247,3 +247,26 @@ def test_a_run_resumed_inside_a_halved_step_ends_where_the_whole_run_ends():
     uy, uy_resumed = whole.component("d")(tip)[1], resumed.component("d")(tip)[1]
     assert uy < -0.01
     assert abs(uy_resumed - uy) < 1e-9 * abs(uy)
+
+
+def test_a_start_without_a_finite_residual_falls_back_to_the_last_level():
+    # an extrapolated start that folds the mesh has no residual: the step is solved
+    # from the last level instead, and ends where a step from there ends
+    import math
+
+    problem = _beam(20)
+    loop = TimeLoop(dt=0.02, t_end=0.04, scheme="implicit_euler")
+    loop.run(problem, lambda s, t: None)
+    reference = problem.save_state()
+    problem.begin_step(0.06, 0.02, 1.0)
+    assert problem._extrapolating
+    problem.gfu.vec.FV().NumPy()[:] = math.nan
+    stats = problem.solve_current(step=3)
+    assert stats.iterations > 0
+    tip = problem.mesh(1.0, 0.05)
+    uy = problem.component("d")(tip)[1]
+    problem.restore_state(reference)
+    problem.begin_step(0.06, 0.02, 1.0, extrapolate=False)
+    problem.solve_current(step=3)
+    assert uy == pytest.approx(problem.component("d")(tip)[1], rel=1e-6)
+    assert uy < -1e-3

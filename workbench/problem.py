@@ -27,6 +27,7 @@ old-level terms ``b`` assembled once per step.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
@@ -64,7 +65,7 @@ from . import compiling
 from . import fluid as fl
 from . import solid as so
 from .compiling import compile_cf
-from .errors import DegenerateMesh
+from .errors import DegenerateMesh, NewtonDivergence
 from .extension import get_extension
 from .kinematics import MeshMap, area_vector, green_lagrange, outward_normal
 from .linalg import direct_solver
@@ -828,4 +829,18 @@ class MonolithicProblem:
         """
         settings = self.newton.settings
         rtol = settings.step_rtol if step >= 2 and self._extrapolating else None
-        return self.newton.solve(time=self.time.Get(), step=step, rtol=rtol, restart=restart)
+        try:
+            return self.newton.solve(time=self.time.Get(), step=step, rtol=rtol,
+                                     restart=restart)
+        except NewtonDivergence as err:
+            if not self._extrapolating or math.isfinite(err.residuals[0]):
+                raise
+            # the extrapolated start has no finite residual (it folds a squeezed cell of
+            # the mesh map): start from the last level instead, which had one
+            self._extrapolating = False
+            self.gfu.vec.data = self.gfu_old.vec
+            self.set_dirichlet()
+            self.update_state_loads(old=True)
+            self.b.Assemble()
+            self.newton.invalidate()
+            return self.newton.solve(time=self.time.Get(), step=step, restart=restart)
