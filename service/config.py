@@ -33,6 +33,7 @@ class Settings:
     max_attempts: int = 3
     max_sweep_jobs: int = 1000
     cancel_grace_s: float = 5.0
+    checkpoint_every_s: float = 60.0
     log_level: str = "info"
 
     @property
@@ -82,6 +83,14 @@ def _positive_float(text: str) -> float:
     return value
 
 
+def _nonnegative_float(text: str) -> float:
+    """a number >= 0"""
+    value = float(text)
+    if not value >= 0:
+        raise ValueError("must be a number >= 0")
+    return value
+
+
 def _choice(*options: str) -> Callable[[str], str]:
     def conv(text: str) -> str:
         if text not in options:
@@ -117,6 +126,9 @@ _OPTIONS: dict[str, tuple[Callable[[str], Any], str]] = {
     "max_sweep_jobs": (_int_at_least(1), "largest number of jobs in one sweep (default 1000)"),
     "cancel_grace_s": (_positive_float, "seconds a running job may take to honour a cancel "
                        "before its worker process is killed (default 5)"),
+    "checkpoint_every_s": (_nonnegative_float, "least seconds between two checkpoints of a "
+                           "running job, from which its next attempt resumes if its worker "
+                           "stops or dies (local workers; default 60)"),
     "log_level": (_choice("critical", "error", "warning", "info", "debug"),
                   "uvicorn log level (default info)"),
 }

@@ -48,8 +48,15 @@ class Throttled:
 
 def execute(scene_name: str, params: dict[str, Any], result_file: Path,
             progress: Callable[[float, float], None] | None = None,
-            out_dir: Path | None = None, threads: int = 1) -> dict[str, Any]:
+            out_dir: Path | None = None, threads: int = 1, checkpoint: Path | None = None,
+            checkpoint_every: float = 60.0) -> dict[str, Any]:
     """Run a scene with ``params`` and write its result (or partial result) to ``result_file``.
+
+    With ``checkpoint`` a time-dependent run on one mesh writes its state
+    there (at most every ``checkpoint_every`` seconds) and, if the file holds
+    a checkpoint of the same run, goes on from it
+    (:func:`workbench.runner.checkpointing`, not strict: a run or a file that
+    does not allow it runs from the start).
 
     Returns the outcome: ``state`` (succeeded, failed or cancelled) and
     ``quantities``, ``error`` (the solver's typed reason), ``wall_time_s``,
@@ -58,13 +65,16 @@ def execute(scene_name: str, params: dict[str, Any], result_file: Path,
     """
     from models import get_scene
     from workbench.errors import Cancelled, NumericalError
+    from workbench.runner import checkpointing
 
     start = time.perf_counter()
     result = None
     try:
         scene = get_scene(scene_name)
         cfg = scene.make_config(params)
-        result = _run(scene, cfg, progress, out_dir, threads)
+        resume = checkpoint if checkpoint is not None and checkpoint.exists() else None
+        with checkpointing(checkpoint, checkpoint_every, resume, strict=False):
+            result = _run(scene, cfg, progress, out_dir, threads)
     except Cancelled:
         return {"state": "cancelled", "wall_time_s": time.perf_counter() - start,
                 "error": {"reason": "cancelled", "message": "cancelled on request"}}

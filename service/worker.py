@@ -24,11 +24,13 @@ from .store import CANCELLED, Lease, Store
 class Worker:
     """The claim-and-run loop of one worker process."""
 
-    def __init__(self, data_dir: Path, worker_id: str, threads: int = 1, poll: float = 0.2):
+    def __init__(self, data_dir: Path, worker_id: str, threads: int = 1, poll: float = 0.2,
+                 checkpoint_every: float = 60.0):
         self.data_dir = data_dir
         self.worker_id = worker_id
         self.threads = threads
         self.poll = poll
+        self.checkpoint_every = checkpoint_every
         self.store = Store(data_dir / "service.sqlite3")
         self.stopping = threading.Event()
 
@@ -51,13 +53,17 @@ class Worker:
         def report(t: float, t_end: float) -> bool:
             return self.store.progress(lease, t, t_end) or self.stopping.is_set()
 
+        # the job's checkpoint: an attempt after a stopped or dead worker resumes from it
+        checkpoint = self.data_dir / "checkpoints" / f"{job['id']}.h5"
         outcome = execute(job["scene"], job["params"], tmp, progress=Throttled(report),
-                          out_dir=self.data_dir / "outputs" / job["id"], threads=self.threads)
+                          out_dir=self.data_dir / "outputs" / job["id"], threads=self.threads,
+                          checkpoint=checkpoint, checkpoint_every=self.checkpoint_every)
         if outcome["state"] == CANCELLED and self.stopping.is_set():
             tmp.unlink(missing_ok=True)
             self.store.release(lease)
             return
         self.store.finish(lease, outcome, tmp, final)
+        checkpoint.unlink(missing_ok=True)
 
 
 def _watch_parent(parent_pid: int, worker: Worker) -> None:
@@ -76,9 +82,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--parent-pid", type=int, default=None)
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--poll", type=float, default=0.2)
+    parser.add_argument("--checkpoint-every", type=float, default=60.0)
     args = parser.parse_args(argv)
     limit_threads(args.threads)
-    worker = Worker(args.data_dir, args.worker_id, args.threads, args.poll)
+    worker = Worker(args.data_dir, args.worker_id, args.threads, args.poll,
+                    args.checkpoint_every)
     signal.signal(signal.SIGTERM, lambda *_: worker.stopping.set())
     signal.signal(signal.SIGINT, lambda *_: worker.stopping.set())
     if args.parent_pid is not None:

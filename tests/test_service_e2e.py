@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import signal
 
+import numpy as np
 import pytest
 from service_fixtures import (  # noqa: F401
     STEADY,
@@ -143,6 +144,34 @@ def test_service_killed_mid_sweep_recovers(start_service):  # noqa: F811
     results = sorted(p.name for p in (svc2.data_dir / "results").iterdir())
     assert results == sorted(f"{j}.h5" for j in created["job_ids"])  # each exactly once
     assert not list((svc2.data_dir / "tmp").glob("*.h5"))
+
+
+def test_a_job_of_a_killed_service_resumes_from_its_checkpoint(start_service, tmp_path):  # noqa: F811
+    from workbench.result import Result
+
+    svc = start_service(workers=1, args=["--checkpoint-every-s", "0"])
+    with http(svc) as api:
+        job_id = api.post("/jobs", json={"scene": "turek_hron", "params": UNSTEADY}).json()["id"]
+        checkpoint = svc.data_dir / "checkpoints" / f"{job_id}.h5"
+
+        def half_way():
+            job = api.get(f"/jobs/{job_id}").json()
+            return checkpoint.exists() and (job["progress"]["fraction"] or 0) > 0.3
+        wait_for(half_way, 120, what="a running job half way with a checkpoint")
+    svc.kill()
+    svc2 = start_service(workers=1, args=["--checkpoint-every-s", "0"])
+    with http(svc2) as api:
+        job = wait_job(api, job_id, timeout=180)
+        assert job["state"] == "succeeded" and job["attempts"] == 2
+        path = tmp_path / "resumed.h5"
+        path.write_bytes(api.get(job["result"]).content)
+    res = Result.from_hdf5(path)
+    assert res.metadata["resumed"]["step"] > 0.3 * 200  # went on, not from the start
+    assert len(res.metadata["wall_time_segments_s"]) == 2
+    t = res.series["time"]
+    assert len(t) == 201 and np.all(np.diff(t) > 0)  # every step once
+    assert job["wall_time_s"] == pytest.approx(res.metadata["wall_time_s"])
+    assert not checkpoint.exists()  # removed with the finished job
 
 
 #: Crank-Nicolson without damping and a huge step: Newton does not converge at t = 4 s,

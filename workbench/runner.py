@@ -140,15 +140,24 @@ class Checkpointing:
     every_s: float = 60.0  # at most one per this much wall time; step 0 and the last always
     resume: Checkpoint | None = None
     resume_path: Path | None = None
+    #: False (a queue's jobs): a run that cannot be checkpointed runs without, and a
+    #: checkpoint that does not fit (another mesh, other parameters) is not resumed
+    strict: bool = True
 
 
 _CHECKPOINTING: ContextVar[Checkpointing | None] = ContextVar("checkpointing", default=None)
 
 
 @contextmanager
-def checkpointing(path=None, every_s: float = 60.0, resume=None) -> Iterator[Checkpointing]:
+def checkpointing(path=None, every_s: float = 60.0, resume=None,
+                  strict: bool = True) -> Iterator[Checkpointing]:
     """Runs inside this context write checkpoints to ``path`` and/or resume from the
     checkpoint file ``resume`` (both may name the same file).
+
+    ``strict`` (the command line): a checkpoint that cannot be read or does
+    not fit the run, and a run that cannot be checkpointed, are input
+    errors.  Otherwise (the service's jobs) such a run starts from the
+    beginning, without checkpoints where it cannot have them.
 
     Checkpoints are written after the static initial state (step 0), after
     a step or a converged sub-step inside a halved one once ``every_s``
@@ -159,9 +168,16 @@ def checkpointing(path=None, every_s: float = 60.0, resume=None) -> Iterator[Che
     """
     if every_s < 0 or not np.isfinite(every_s):
         raise InputError("--checkpoint-every", every_s, "a number of seconds >= 0")
+    saved = None
+    if resume is not None:
+        try:
+            saved = Checkpoint.read(resume)
+        except InputError:
+            if strict:
+                raise
     ck = Checkpointing(path=Path(path) if path is not None else None, every_s=float(every_s),
-                       resume=Checkpoint.read(resume) if resume is not None else None,
-                       resume_path=Path(resume) if resume is not None else None)
+                       resume=saved, resume_path=Path(resume) if saved is not None else None,
+                       strict=strict)
     token = _CHECKPOINTING.set(ck)
     try:
         yield ck
@@ -202,14 +218,23 @@ def finish_run(rec: Recorder, config, record: Callable[[int, float], None],
     ck = _CHECKPOINTING.get()
     if ck is not None and (ck.path is not None or ck.resume is not None):
         flag = "--resume" if ck.resume is not None else "--checkpoint"
-        if config.steady:
-            raise InputError(flag, rec.scene, "a time-dependent run (a steady one has no "
-                             "steps to go on from)")
-        if remesh is not None:
-            raise InputError(flag, rec.scene, "a run on one mesh (a run that may remesh "
-                             "cannot be checkpointed)")
+        why = ("a time-dependent run (a steady one has no steps to go on from)"
+               if config.steady else "a run on one mesh (a run that may remesh cannot be "
+               "checkpointed)" if remesh is not None else None)
+        if why is not None and ck.strict:
+            raise InputError(flag, rec.scene, why)
+        if why is not None:
+            ck = None
     else:
         ck = None
+    resume = ck.resume if ck is not None else None
+    if resume is not None:
+        try:
+            resume.check_matches(rec.scene, rec.params, problem)
+        except InputError:
+            if ck.strict:
+                raise
+            resume = None  # not this run's: start from the beginning
     earlier = 0.0  # wall time of the processes before a resumed one
     segments: list[float] = []
 
@@ -257,9 +282,8 @@ def finish_run(rec: Recorder, config, record: Callable[[int, float], None],
                             scheme=config.time_scheme, shift=config.theta_shift, log=log,
                             max_halvings=getattr(config, "max_halvings", 0))
             first_step = 1
-            if ck is not None and ck.resume is not None:
-                r = ck.resume
-                r.check_matches(rec.scene, rec.params, problem)
+            if resume is not None:
+                r = resume
                 restore_problem_state(problem, r.problem)
                 rec.resume(r)
                 for k, v in r.log.items():

@@ -71,7 +71,8 @@ class LocalExecutor:
         data_dir = self.settings.data_dir.resolve()
         cmd = [sys.executable, "-m", "service.worker", "--data-dir", str(data_dir),
                "--worker-id", slot.worker_id,
-               "--parent-pid", str(os.getpid()), "--threads", str(self.settings.threads)]
+               "--parent-pid", str(os.getpid()), "--threads", str(self.settings.threads),
+               "--checkpoint-every", str(self.settings.checkpoint_every_s)]
         slot.proc = subprocess.Popen(cmd, env=worker_environment(self.settings.threads),
                                      cwd=str(data_dir), stdin=subprocess.DEVNULL)
         slot.started = time.monotonic()
