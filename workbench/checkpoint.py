@@ -119,9 +119,10 @@ class Checkpoint:
             raise InputError(param, str(path), f"a readable HDF5 checkpoint ({err})") from None
         return cls(problem=problem, rows=rows, solver=solver, **a)
 
-    def check_matches(self, scene: str, params: dict[str, Any], problem,
+    def check_matches(self, scene: str, params: dict[str, Any], fingerprint: dict[str, Any],
                       param: str = "--resume") -> None:
-        """Raise :class:`InputError` unless this is a checkpoint of the same run and mesh."""
+        """Raise :class:`InputError` unless this is a checkpoint of the same run and mesh
+        (``fingerprint``: :func:`mesh_fingerprint` of the run's problem)."""
         if self.scene != scene:
             raise InputError(param, self.scene, f"a checkpoint of scene {scene!r}")
         for name in sorted(set(params) | set(self.params)):
@@ -129,7 +130,7 @@ class Checkpoint:
             if mine != theirs:
                 raise InputError(name, mine, f"the checkpoint's value {theirs!r} "
                                  f"(a resumed run keeps the parameters it was started with)")
-        now = mesh_fingerprint(problem)
+        now = fingerprint
         if now != self.fingerprint:
             diff = ", ".join(f"{k} {now[k]} (checkpoint: {self.fingerprint.get(k)})"
                              for k in now if now[k] != self.fingerprint.get(k))

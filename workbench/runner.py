@@ -227,10 +227,11 @@ def finish_run(rec: Recorder, config, record: Callable[[int, float], None],
             ck = None
     else:
         ck = None
+    fingerprint = mesh_fingerprint(problem) if ck is not None else None
     resume = ck.resume if ck is not None else None
     if resume is not None:
         try:
-            resume.check_matches(rec.scene, rec.params, problem)
+            resume.check_matches(rec.scene, rec.params, fingerprint)
         except InputError:
             if ck.strict:
                 raise
@@ -252,7 +253,6 @@ def finish_run(rec: Recorder, config, record: Callable[[int, float], None],
                       metadata=dict(meta), status=status, error=error)
 
     last_written = [-np.inf]
-    fingerprint = mesh_fingerprint(problem) if ck is not None else None
 
     def write_checkpoint(step: int, t: float, loop: TimeLoop, force: bool = False) -> None:
         """The state after recorded step ``step`` (or inside the next one, at ``t``)."""
@@ -314,8 +314,7 @@ def finish_run(rec: Recorder, config, record: Callable[[int, float], None],
                     rec.switch(new)
                 return new
 
-            problem = loop.run(problem, after_step if ck is not None else record_with_solver,
-                               progress, check=check,
+            problem = loop.run(problem, after_step, progress, check=check,
                                remesh=switch if remesh is not None else None,
                                first_step=first_step)
             if log.remeshes:
