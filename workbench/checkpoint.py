@@ -126,9 +126,9 @@ class Checkpoint:
         if self.scene != scene:
             raise InputError(param, self.scene, f"a checkpoint of scene {scene!r}")
         for name in sorted(set(params) | set(self.params)):
-            mine, theirs = _clean(params.get(name)), self.params.get(name)
-            if mine != theirs:
-                raise InputError(name, mine, f"the checkpoint's value {theirs!r} "
+            given, stored = _clean(params.get(name)), self.params.get(name)
+            if given != stored:
+                raise InputError(name, given, f"the checkpoint's value {stored!r} "
                                  f"(a resumed run keeps the parameters it was started with)")
         now = fingerprint
         if now != self.fingerprint:
@@ -191,7 +191,7 @@ class RunCheckpoints:
             [*resume.segments, resume.wall_time_s - sum(resume.segments)]
         self._last_written = -np.inf
 
-    def mine(self) -> float:
+    def this_process(self) -> float:
         """This process's wall time since the run started."""
         import time
 
@@ -199,7 +199,7 @@ class RunCheckpoints:
 
     def wall_time(self) -> float:
         """The run's wall time over all its processes."""
-        return sum(self.segments) + self.mine()
+        return sum(self.segments) + self.this_process()
 
     def restore(self, loop) -> tuple[int, dict[str, Any]]:
         """Load the resumed checkpoint into the problem, the recorder, the solver log and

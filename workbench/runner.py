@@ -245,9 +245,9 @@ def finish_run(rec: Recorder, config, record: Callable[[int, float], None],
         q = quantities(series) if series and status == "succeeded" else {}
         meta.update(log.to_dict(), wall_time_s=_time.perf_counter() - wall0)
         if ck is not None and ck.segments:  # a resumed run: this process's part and before
-            mine = ck.mine()  # read once: the sum is of the segments listed
-            meta.update(wall_time_s=sum(ck.segments) + mine,
-                        wall_time_segments_s=[*ck.segments, mine])
+            this = ck.this_process()  # read once: the sum is of the segments listed
+            meta.update(wall_time_s=sum(ck.segments) + this,
+                        wall_time_segments_s=[*ck.segments, this])
         return Result(scene=rec.scene, params=rec.params, quantities=q, series=series,
                       metadata=dict(meta), status=status, error=error)
 
