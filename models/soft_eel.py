@@ -614,9 +614,10 @@ def build(c: Config, speed=None, mesh=None, F_ref=None, iterations: float | None
 class SpeedControl:
     """The inflow speed over time: imposed with a ramp, or the self-propelled secant.
 
-    ``at(t)`` is the speed at time t; ``end_cycle(mean_force)`` is told the
-    cycle-mean axial force (+ forward) of the cycle just completed and sets
-    the next cycle's speed.
+    ``at(t)`` is the speed at time t; ``end_cycle(t, mean_forward_force)`` is
+    told, at the end t of a cycle, the cycle-mean axial force (+ forward) of
+    that cycle and sets the next cycle's speed; ``follow`` tells it the
+    cycles of a recorded force series.
     """
 
     def __init__(self, c: Config):
