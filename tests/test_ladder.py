@@ -5,7 +5,7 @@ import math
 import pytest
 
 from models import SCENES
-from workbench.ladder import analyse, observed_order, pareto_front, run_ladder
+from workbench.ladder import Rung, analyse, observed_order, pareto_front, run_ladder
 
 
 def test_observed_order_of_a_second_order_sequence():
@@ -34,3 +34,14 @@ def test_csm1_ladder_converges_towards_the_reference():
     b = analyse(rungs, ("uy_A",))
     assert b.against.startswith("finest") and rungs[-1].errors["uy_A"] == 0.0
     assert math.isfinite(rungs[0].errors["uy_A"])
+
+
+def test_of_equally_many_unknowns_the_last_listed_rung_is_the_finest():
+    # time-step rungs on one mesh: the same ndof, listed coarse to fine
+    rungs = [Rung("s40", {}, {"q": 1.0}, 1.0, 100, "succeeded"),
+             Rung("s80", {}, {"q": 1.5}, 2.0, 100, "succeeded"),
+             Rung("s160", {}, {"q": 2.0}, 4.0, 100, "succeeded"),
+             Rung("s320", {}, {"q": 9.0}, 8.0, 100, "failed")]
+    a = analyse(rungs, ("q",))
+    assert a.against == "finest rung (s160)"
+    assert rungs[2].errors["q"] == 0.0 and rungs[0].errors["q"] == 0.5

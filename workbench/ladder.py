@@ -136,14 +136,15 @@ def analyse(rungs: list[Rung], quantities: Iterable[str],
     """Errors of every rung, observed orders along ``sequence`` (rung labels), Pareto fronts.
 
     Without a ``reference`` the error is against the rung with the most
-    unknowns that succeeded (the finest).
+    unknowns that succeeded (the finest); of rungs with equally many (time-step
+    rungs on one mesh) the last listed, the rungs being listed coarse to fine.
     """
     quantities = list(quantities)
     done = [r for r in rungs if r.status == "succeeded"]
     if reference:
         ref, against = dict(reference), "reference"
     else:
-        finest = max(done, key=lambda r: r.ndof) if done else None
+        finest = max(reversed(done), key=lambda r: r.ndof) if done else None
         ref = dict(finest.quantities) if finest else {}
         against = f"finest rung ({finest.label})" if finest else "finest rung"
     for r in rungs:
