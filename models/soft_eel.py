@@ -818,7 +818,10 @@ def run(config: Config, progress=None, out_dir=None):
 
 
 def accuracy_ladder(base: dict):
-    """The accuracy study's ladder: the eel in vacuum over one activation cycle.
+    """The accuracy study's ladder: in vacuum (the default), or in water with
+    ``fluid=true`` (:func:`water_ladder`).
+
+    The vacuum ladder: the eel over one activation cycle.
 
     In water no run with the stroke-calibrated muscles got through the first
     cycle on the meshes this machine affords (docs/soft_eel.md), so the ladder
@@ -834,6 +837,8 @@ def accuracy_ladder(base: dict):
     """
     from workbench.ladder import LadderSpec
 
+    if str(base.get("fluid", False)).strip().lower() in ("true", "1", "yes", "on"):
+        return water_ladder(base)
     fixed = {"fluid": False, "cycles": 1.0, "ramp_cycles": 1.0, "rise_fraction": 0.25,
              "average_cycles": 1, "calibration": "stroke", **dict(base)}
 
@@ -845,6 +850,33 @@ def accuracy_ladder(base: dict):
              rung(2, 3, 80), rung(2, 3, 320), rung(2, 3, 640))
     return LadderSpec(base=fixed, rungs=rungs, quantities=("tail_amplitude", "a4_amplitude"),
                       sequence=("k2 h6 s160", "k2 h3 s160", "k2 h1.5 s160"))
+
+
+def water_ladder(base: dict):
+    """The ladder in water: the time step and the mesh of the imposed-speed run.
+
+    The eel at the specified drive (the ``muscle_length`` calibration) swimming
+    at the imposed 28 mm/s for two cycles in the 0.7 m channel of the sweeps,
+    on one mesh (no remeshing); the last cycle's tail and A4 amplitudes and
+    mean axial force.  The coarse mesh of the sweeps (5 mm body, 40 mm far
+    elements) at 40, 80 and 160 steps per cycle (the observed order along the
+    time step), and the default element sizes (3 mm, 25 mm) at 80: the finest
+    rung, so the errors of the coarse rungs hold both the time step's and the
+    mesh's part, and the coarse rung at 80 steps the mesh's alone.
+    """
+    from workbench.ladder import LadderSpec
+
+    fixed = {"mode": "imposed", "cycles": 2.0, "average_cycles": 1, "remesh_below": 0.0,
+             "tank_length": 0.7, "head_distance": 0.1, **dict(base), "fluid": True}
+
+    def rung(h_mm, far_mm, steps):
+        return (f"h{h_mm:g} s{steps}",
+                {"body_h": h_mm * 1e-3, "far_h": far_mm * 1e-3, "steps_per_cycle": steps})
+
+    rungs = (rung(5, 40, 40), rung(5, 40, 80), rung(5, 40, 160), rung(3, 25, 80))
+    return LadderSpec(base=fixed, rungs=rungs,
+                      quantities=("tail_amplitude", "a4_amplitude", "mean_axial_force"),
+                      sequence=("h5 s40", "h5 s80", "h5 s160"))
 
 
 SCENE = Scene(name="soft_eel",

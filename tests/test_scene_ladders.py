@@ -29,6 +29,19 @@ def test_ladder_rungs_are_valid_configs_and_the_sequence_is_among_them(name):
     assert spec.reference is None  # no published value: against the finest rung
 
 
+def test_the_eel_water_ladder_refines_the_time_step_on_one_mesh_at_the_specified_drive():
+    scene = SCENES["soft_eel"]
+    spec = scene.ladder({"fluid": "true"})
+    assert set(spec.sequence) <= {label for label, _ in spec.rungs}
+    cfgs = {label: scene.make_config({**spec.base, **values}) for label, values in spec.rungs}
+    for cfg in cfgs.values():
+        assert cfg.fluid and cfg.mode == "imposed" and cfg.calibration == "muscle_length"
+        assert cfg.remesh_below == 0  # one mesh: the rungs differ only by what they list
+    steps = [cfgs[label].steps_per_cycle for label in spec.sequence]
+    assert steps == [40, 80, 160] and len({cfgs[lab].body_h for lab in spec.sequence}) == 1
+    assert "mean_axial_force" in spec.quantities
+
+
 def test_pneunet_ladder_takes_the_base_and_its_coarse_rungs_run():
     scene = SCENES["pneunet"]
     spec = scene.ladder({"model": "fsi", "steps": 2})
