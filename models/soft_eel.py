@@ -644,16 +644,16 @@ class SpeedControl:
         that it has not been told, from the recorded series (``times[k]`` and the
         axial force ``forces[k]`` (+ downstream) after step k): one cycle now and
         then in a run, all of them after a resume from a checkpoint."""
-        while (len(self.history) + 1) * n_cycle <= step:
-            end = (len(self.history) + 1) * n_cycle
+        for k in range(len(self.history) + 1, step // n_cycle + 1):
+            end = k * n_cycle
             f = np.asarray(forces[end - n_cycle:end + 1])
             self.end_cycle(times[end], -float(np.trapezoid(f) / n_cycle))  # forward = -x
 
     def end_cycle(self, t: float, mean_forward_force: float) -> None:
         c = self.c
-        if c.mode != "self_propelled":
-            return
         self.history.append((self.target, mean_forward_force))
+        if c.mode != "self_propelled":  # imposed: the record only
+            return
         U, F = self.history[-1]
         if len(self.history) > 1:
             U0, F0 = self.history[-2]

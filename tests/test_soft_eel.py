@@ -241,3 +241,16 @@ def test_the_speed_control_replays_the_recorded_cycles_after_a_resume():
             assert resumed.history == run.history and len(run.history) == 4
             assert resumed.at(times[step] + c.time_step) == run.at(times[step] + c.time_step)
     assert len(run.history) == 6
+
+
+def test_an_imposed_speed_records_its_cycles_and_stays_imposed():
+    # the imposed mode is told its cycles too (the record), and its speed never moves
+    c = make_config(se.Config, {"mode": "imposed", "steps_per_cycle": 8, "swim_speed": 0.03})
+    n = c.steps_per_cycle
+    times = [k * c.time_step for k in range(3 * n + 1)]
+    forces = [0.2 * np.sin(k) for k in range(3 * n + 1)]
+    ctl = se.SpeedControl(c)
+    for step in range(1, 3 * n + 1):
+        ctl.follow(times, forces, step, n)
+    assert len(ctl.history) == 3 and all(U == 0.03 for U, _ in ctl.history)
+    assert ctl.at(times[-1]) == pytest.approx(0.03) and ctl.last_change == 0.0
