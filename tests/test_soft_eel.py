@@ -254,3 +254,16 @@ def test_an_imposed_speed_records_its_cycles_and_stays_imposed():
         ctl.follow(times, forces, step, n)
     assert len(ctl.history) == 3 and all(U == 0.03 for U, _ in ctl.history)
     assert ctl.at(times[-1]) == pytest.approx(0.03) and ctl.last_change == 0.0
+
+
+@pytest.mark.slow
+def test_an_imposed_run_in_water_goes_past_its_first_cycle():
+    # the speed control is told every completed cycle in the imposed mode too (90 s)
+    cfg = make_config(se.Config, {"cycles": 1.125, "steps_per_cycle": 8, "body_h": 0.005,
+                                  "far_h": 0.04, "tank_length": 0.7, "head_distance": 0.1,
+                                  "ramp_cycles": 1.0, "rise_fraction": 0.25,
+                                  "remesh_below": 0.0})
+    res = se.run(cfg)
+    assert res.status == "succeeded" and res.series["time"][-1] > cfg.period
+    assert np.allclose(res.series["swim_speed"][-2:], cfg.swim_speed)
+    assert math.isfinite(res.quantities["mean_axial_force"])
