@@ -876,7 +876,7 @@ def water_ladder(base: dict):
     rungs = (rung(5, 40, 40), rung(5, 40, 80), rung(5, 40, 160), rung(3, 25, 80))
     return LadderSpec(base=fixed, rungs=rungs,
                       quantities=("tail_amplitude", "a4_amplitude", "mean_axial_force"),
-                      sequence=("h5 s40", "h5 s80", "h5 s160"))
+                      sequence=("h5 s40", "h5 s80", "h5 s160"), variant="water")
 
 
 SCENE = Scene(name="soft_eel",

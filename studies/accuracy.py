@@ -8,7 +8,9 @@ runs once; the study records its headline quantities, wall time and ndof,
 the relative error against the published reference (or the finest rung
 where there is none), the observed convergence order along the h-refinement
 sequence, and marks the Pareto front of error against wall time.  Writes
-``accuracy_<scene>.csv``, ``.json`` and a log-log plot ``.png`` into --out.
+``accuracy_<scene>.csv``, ``.json`` and a log-log plot ``.png`` into --out
+(``accuracy_<scene>_<variant>.*`` for a scene's second ladder, e.g. the
+eel's in water: ``--set fluid=true``).
 """
 
 from __future__ import annotations
@@ -65,7 +67,7 @@ def main(argv=None) -> int:
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    stem = out / f"accuracy_{scene.name}"
+    stem = out / f"accuracy_{scene.name}{'_' + spec.variant if spec.variant else ''}"
     with open(f"{stem}.csv", "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["rung", "ndof", "wall_time_s", "status"]

@@ -40,6 +40,7 @@ def test_the_eel_water_ladder_refines_the_time_step_on_one_mesh_at_the_specified
     steps = [cfgs[label].steps_per_cycle for label in spec.sequence]
     assert steps == [40, 80, 160] and len({cfgs[lab].body_h for lab in spec.sequence}) == 1
     assert "mean_axial_force" in spec.quantities
+    assert spec.variant == "water" and scene.ladder({}).variant == ""  # files of their own
 
 
 def test_pneunet_ladder_takes_the_base_and_its_coarse_rungs_run():

@@ -35,6 +35,9 @@ class LadderSpec:
         Labels of rungs refined by a constant ratio (for the observed order).
     ratio:
         The refinement ratio of ``sequence``.
+    variant:
+        Names a scene's second ladder (e.g. ``water``): the study's files are
+        ``accuracy_<scene>_<variant>.*``, not the first ladder's.
     """
 
     base: Mapping[str, Any]
@@ -43,6 +46,7 @@ class LadderSpec:
     reference: Mapping[str, float] | None = None
     sequence: tuple[str, ...] = ()
     ratio: float = 2.0
+    variant: str = ""
 
 
 @dataclass
