@@ -68,8 +68,10 @@ Modes (``mode``):
   ``speed_step`` per cycle; a run resumed from a checkpoint replays the
   recorded cycles (:meth:`SpeedControl.follow`).  The cost is that of one
   imposed run of the same length; the result is the speed of the last
-  cycle, with the force it left (``mean_axial_force``) and the last update
-  (``swim_speed_change``) as the measures of convergence.
+  cycle, with the force it left (``mean_axial_force``), the last update
+  (``swim_speed_change``) and the standard deviation of the cycles' speeds
+  after ``discard_cycles`` (``swim_speed_spread``) as the measures of
+  convergence.
 
 Remeshing: the tail's swing towards the channel wall squeezes the water's
 cells until a mesh of fixed topology folds.  After every step whose smallest
@@ -89,7 +91,9 @@ displacement over the last ``average_cycles``), ``wavelength_ratio`` and
 ``wavelength_ratio_with_tail`` (the travelling wave's wavelength over the
 body length A1 ... A7, resp. over body plus tail, from the markers' phases
 of the modal reconstruction, :func:`wave_quantities`), ``youngs_modulus``
-(Pa, calibrated or given), ``swim_speed_change``.
+(Pa, calibrated or given), ``swim_speed_change``, ``swim_speed_spread``
+(m/s, self-propelled; None when imposed or fewer than two cycles are left
+after the discarded ones).
 
 Series: ``time``, ``y_A1`` ... ``y_A7``, ``y_tail`` (lateral displacement of
 the markers, m), ``x_tail``, ``axial_force`` (N per metre depth, +x),
@@ -669,6 +673,16 @@ class SpeedControl:
         self.start, self.target, self.t_cycle = U, new, t
         self.last_change = new - U
 
+    def spread(self, discard: int) -> float | None:
+        """Standard deviation of the cycles' speeds after the first ``discard`` cycles
+        (self-propelled, at least two cycles left; None otherwise): the speed's
+        wandering under the cycle-to-cycle scatter of the force, which its last
+        change does not show."""
+        speeds = [U for U, _ in self.history[int(discard):]]
+        if self.c.mode != "self_propelled" or len(speeds) < 2:
+            return None
+        return float(np.std(speeds))
+
 
 # ---------------------------------------------------------------------- run
 def headline(c: Config) -> tuple[str, ...]:
@@ -808,7 +822,8 @@ def run(config: Config, progress=None, out_dir=None):
                "tail_amplitude": 0.5 * float(y_tail.max() - y_tail.min()),
                "a4_amplitude": 0.5 * float(np.ptp(series["y_A4"][last])),
                "youngs_modulus": E,
-               "swim_speed_change": control.last_change}
+               "swim_speed_change": control.last_change,
+               "swim_speed_spread": control.spread(c.discarded_cycles)}
         out.update(wave_quantities(series, c))
         return out
 

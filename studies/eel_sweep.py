@@ -8,8 +8,9 @@
 Frequencies (default 0.5-2 Hz) at the default depth, and depths (default
 20, 40, 60, 120 mm) at the default frequency, in ``--mode`` (default
 self_propelled).  Writes ``table.csv`` and ``table.json`` into --out and
-prints the table (swim speed, mean axial force, tail amplitude, wavelength
-ratios, status, wall time).
+prints the table (swim speed, its last change and its spread over the
+cycles, mean axial force, tail amplitude, wavelength ratios, status, wall
+time).
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from pathlib import Path
 
 SCENE = "soft_eel"
 COLUMNS = ("frequency", "water_depth", "status", "swim_speed", "swim_speed_change",
-           "mean_axial_force", "tail_amplitude", "wavelength_ratio",
+           "swim_speed_spread", "mean_axial_force", "tail_amplitude", "wavelength_ratio",
            "wavelength_ratio_with_tail", "wall_time_s")
 
 

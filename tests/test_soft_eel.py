@@ -267,3 +267,18 @@ def test_an_imposed_run_in_water_goes_past_its_first_cycle():
     assert res.status == "succeeded" and res.series["time"][-1] > cfg.period
     assert np.allclose(res.series["swim_speed"][-2:], cfg.swim_speed)
     assert math.isfinite(res.quantities["mean_axial_force"])
+
+
+def test_the_speed_spread_is_over_the_cycles_after_the_discarded_ones():
+    c = make_config(se.Config, {"mode": "self_propelled", "swim_speed": 0.03})
+    ctl = se.SpeedControl(c)
+    for k, force in enumerate([0.4, -0.2, 0.3, -0.1, 0.2], start=1):  # a scattering force
+        ctl.end_cycle(k * c.period, force)
+    speeds = [U for U, _ in ctl.history]
+    assert len(set(speeds)) > 2
+    assert ctl.spread(2) == pytest.approx(np.std(speeds[2:]))
+    assert ctl.spread(4) is None  # one cycle left: no spread
+    imposed = se.SpeedControl(make_config(se.Config, {"mode": "imposed"}))
+    for k in range(1, 5):
+        imposed.end_cycle(k * c.period, 0.1)
+    assert imposed.spread(1) is None
