@@ -12,6 +12,7 @@ error against wall time.  Every scene's accuracy study uses this code.
 from __future__ import annotations
 
 import math
+import textwrap
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -195,7 +196,9 @@ def plot(analysis: Analysis, quantities: Iterable[str], path, title: str = "") -
     for ax in axes.ravel()[n:]:
         ax.axis("off")
     if title:
-        fig.suptitle(f"{title} (error against {analysis.against})", fontsize=10)
+        width = max(50, int(10 * 5.2 * cols))  # characters that fit the figure at 10 pt
+        fig.suptitle(textwrap.fill(f"{title} (error against {analysis.against})", width),
+                     fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
