@@ -116,7 +116,7 @@ import numpy as np
 from workbench.errors import InputError
 from workbench.extension import EXTENSIONS
 from workbench.newton import STEP_REFERENCES
-from workbench.params import as_dict, param, secant_pairs_param
+from workbench.params import as_dict, make_config, param, secant_pairs_param
 from workbench.scene import Scene
 
 SEGMENTS = 6
@@ -852,7 +852,8 @@ def accuracy_ladder(base: dict):
     """
     from workbench.ladder import LadderSpec
 
-    if str(base.get("fluid", False)).strip().lower() in ("true", "1", "yes", "on"):
+    # the parameter's own conversion: the spellings `fluid` takes, its error for others
+    if make_config(Config, {"fluid": base.get("fluid", False)}).fluid:
         return water_ladder(base)
     fixed = {"fluid": False, "cycles": 1.0, "ramp_cycles": 1.0, "rise_fraction": 0.25,
              "average_cycles": 1, "calibration": "stroke", **dict(base)}
