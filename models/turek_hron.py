@@ -295,18 +295,17 @@ def reference_values(case: str, source: str = "featflow_fine") -> dict[str, floa
     return out
 
 
-def run(config: Config, progress=None, out_dir=None):
-    """Run a case; returns a :class:`workbench.result.Result`.
+def run_params(config: Config) -> dict:
+    """The parameters a run stores (in its result and checkpoints): the case defaults
+    the config selects (order, extension) filled in."""
+    return {**as_dict(config), "order": config.k, "extension": config.mesh_extension}
 
-    Raises :class:`workbench.errors.NumericalError` with the partial result
-    attached (``err.result``) when the solve fails.
-    """
-    from workbench.runner import Recorder, finish_run
 
-    mesh, problem = build(config)
-    params = {**as_dict(config), "order": config.k, "extension": config.mesh_extension}
-    rec = Recorder(scene="turek_hron", params=params, problem=problem, out_dir=out_dir,
-                   vtk=config.vtk, vtk_every=config.vtk_every)
+def recording(config: Config, rec):
+    """What a run records after each step: ``record(step, t)`` adds point A's
+    displacement, drag and lift on cylinder and flag, and (unsteady) the kinetic
+    energy to the :class:`~workbench.runner.Recorder` ``rec``."""
+    problem = rec.problem
     pointA = rec.point(POINT_A) if problem.has_d else None
 
     def record(step: int, t: float) -> None:
@@ -320,6 +319,22 @@ def run(config: Config, progress=None, out_dir=None):
         if not config.steady:
             row["kinetic_energy"] = problem.kinetic_energy()
         rec.add(step, row)
+
+    return record
+
+
+def run(config: Config, progress=None, out_dir=None):
+    """Run a case; returns a :class:`workbench.result.Result`.
+
+    Raises :class:`workbench.errors.NumericalError` with the partial result
+    attached (``err.result``) when the solve fails.
+    """
+    from workbench.runner import Recorder, finish_run
+
+    mesh, problem = build(config)
+    rec = Recorder(scene="turek_hron", params=run_params(config), problem=problem,
+                   out_dir=out_dir, vtk=config.vtk, vtk_every=config.vtk_every)
+    record = recording(config, rec)
 
     def quantities(series):
         if config.steady:

@@ -194,6 +194,7 @@ class Newton:
         self.refinement_steps = 0  # iterative-refinement steps taken, all solves
         self.total_factorizations = 0
         self.residual_scale = 0.0  # largest start residual so far (the round-off floor's scale)
+        self.seconds_refreshing = 0.0  # all refreshes (assembly, equilibration, factorisation)
         self.seconds_factorize: float | None = None  # running means, for the refresh rule
         self.seconds_iteration: float | None = None
         self._kept_used = False  # the last iteration sequence accepted a kept Jacobian's step
@@ -231,7 +232,9 @@ class Newton:
         self.secant.clear()
         self._refine = None
         self.total_factorizations += 1
-        self.seconds_factorize = _mean(self.seconds_factorize, perf_counter() - t0)
+        spent = perf_counter() - t0
+        self.seconds_refreshing += spent
+        self.seconds_factorize = _mean(self.seconds_factorize, spent)
 
     def _equilibrate(self, mat) -> None:
         """Divide each row of ``mat`` by its largest entry in place; keep the factors."""
