@@ -1,7 +1,7 @@
 """The cost of a stretch of Turek-Hron time steps, taken from a checkpoint.
 
-    python -m workbench run turek_hron --set case=FSI3 --checkpoint fsi3.h5 \\
-        --checkpoint-every 30                      # keep copies of the file as it goes
+    python -m workbench run turek_hron --set case=FSI3 --set end_time=5.04 \\
+        --checkpoint fsi3.h5                # its last checkpoint: the state at 5.04 s
     python -m studies.step_cost fsi3.h5 --steps 40
     python -m studies.step_cost fsi3.h5 --steps 40 --set newton_step_rtol=1e-3 --per-step
 
