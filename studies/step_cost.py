@@ -111,6 +111,7 @@ def main(argv=None) -> int:
                    help="print each step's Newton iterations and factorisations")
     p.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
     args = p.parse_args(argv)
+    from workbench.cli import parse_sets
     from workbench.errors import InputError
 
     def show(step, t, iterations, factorizations):
@@ -118,13 +119,7 @@ def main(argv=None) -> int:
               f"{factorizations}", flush=True)
 
     try:
-        overrides = {}
-        for item in args.set:
-            name, eq, value = item.partition("=")
-            if not eq:
-                raise InputError("--set", item, "NAME=VALUE")
-            overrides[name] = value
-        row = measure(args.checkpoint, args.steps, overrides,
+        row = measure(args.checkpoint, args.steps, parse_sets(args.set),
                       per_step=show if args.per_step else None)
     except InputError as err:
         print(f"error: {err}", file=sys.stderr)

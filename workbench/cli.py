@@ -39,7 +39,9 @@ def _scene(name: str):
     return get_scene(name)
 
 
-def _parse_sets(items: list[str]) -> dict[str, str]:
+def parse_sets(items: list[str]) -> dict[str, str]:
+    """``--set NAME=VALUE`` items as a dict (names and values stripped); an item without
+    ``=`` or without a name is an :class:`InputError` on ``--set``."""
     values = {}
     for item in items:
         name, sep, value = item.partition("=")
@@ -102,7 +104,7 @@ def cmd_show(args) -> int:
 def _run_values(scene, args, resume) -> dict:
     """The parameters of a run: ``--set`` values, over those of the checkpoint resumed
     (which must then agree with them; :meth:`Checkpoint.check_matches` says where not)."""
-    values = _parse_sets(args.set)
+    values = parse_sets(args.set)
     if resume is None:
         return values
     if resume.scene != scene.name:
