@@ -4,6 +4,7 @@
         --checkpoint fsi3.h5                # its last checkpoint: the state at 5.04 s
     python -m studies.step_cost fsi3.h5 --steps 40
     python -m studies.step_cost fsi3.h5 --steps 40 --set newton_step_rtol=1e-3 --per-step
+    python -m studies.step_cost fsi3.h5 --steps 160 --set dt=0.001  # the same 0.16 s
 
 A whole run's step cost (``python -m studies.bench``) averages phases that
 cost very different amounts: on FSI3 the steps before the flag swings keep
@@ -11,7 +12,9 @@ one Jacobian for hundreds of steps, those after it refresh it nearly every
 step.  This takes ``--steps`` steps from a checkpoint -- the steps the run
 itself takes next (the same time loop, the same recording after each step)
 -- with the checkpoint's parameters, or other Newton settings (``--set
-newton_...``; every other parameter would change the problem the checkpoint
+newton_...``) or another time step (``--set dt=...``: the stretch's first
+step then starts from the last level, not extrapolated, on a fresh
+Jacobian; every other parameter would change the problem the checkpoint
 holds), and prints Newton iterations and factorisations per step, the wall
 time per step, the irreducible unit (one residual evaluation plus one solve
 with the kept factorisation, timed at the end, best of three) and the ratio
@@ -35,7 +38,7 @@ def measure(path: str, steps: int, overrides: dict[str, str] | None = None,
             per_step=None) -> dict:
     """Take ``steps`` steps from the checkpoint at ``path``; the figures as a dict.
 
-    ``overrides``: ``newton_*`` parameters (strings, as on the command line).
+    ``overrides``: ``newton_*`` parameters and ``dt`` (strings, as on the command line).
     ``per_step(step, t, iterations, factorizations)`` is called after each step.
     """
     from models import turek_hron as th
@@ -50,9 +53,9 @@ def measure(path: str, steps: int, overrides: dict[str, str] | None = None,
         raise InputError("--steps", steps, "a whole number of steps >= 1")
     overrides = dict(overrides or {})
     for name, value in overrides.items():
-        if not name.startswith("newton_"):
-            raise InputError(name, value, "a newton_* parameter (any other changes the "
-                             "problem the checkpoint holds)")
+        if not (name.startswith("newton_") or name == "dt"):
+            raise InputError(name, value, "a newton_* parameter or dt (any other changes "
+                             "the problem the checkpoint holds)")
     ck = Checkpoint.read(path, "checkpoint")
     if ck.scene != "turek_hron":
         raise InputError("checkpoint", path, "a checkpoint of scene 'turek_hron' (this one "
@@ -65,6 +68,9 @@ def measure(path: str, steps: int, overrides: dict[str, str] | None = None,
         raise InputError("checkpoint", path, "a checkpoint of the mesh these parameters "
                          "build (this NGSolve/Netgen meshes the case differently)")
     restore_problem_state(problem, ck.problem)
+    if "dt" in overrides and ck.loop.get("done"):
+        raise InputError("dt", overrides["dt"], "the checkpoint's own time step: it was "
+                         "written inside a step, which another step cannot go on from")
     rec = Recorder(scene="turek_hron", params=th.run_params(config), problem=problem)
     recording = th.recording(config, rec)
     log = SolveLog()
@@ -91,6 +97,7 @@ def measure(path: str, steps: int, overrides: dict[str, str] | None = None,
     per = wall / n
     return {"checkpoint": str(path), "case": config.case, "ndof": problem.ndof,
             "t_start": ck.time, "t_end": problem.time.Get(), "steps": n,
+            "dt": config.time_step,
             "settings": overrides,
             "newton_per_step": log.newton_iterations / n,
             "factorizations_per_step": log.factorizations / n,
@@ -106,7 +113,7 @@ def main(argv=None) -> int:
     p.add_argument("checkpoint", help="a checkpoint of a turek_hron run (--checkpoint)")
     p.add_argument("--steps", type=int, default=40, help="steps to take (default 40)")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                   help="a newton_* parameter for these steps (repeatable)")
+                   help="a newton_* parameter or dt for these steps (repeatable)")
     p.add_argument("--per-step", action="store_true",
                    help="print each step's Newton iterations and factorisations")
     p.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
@@ -125,7 +132,7 @@ def main(argv=None) -> int:
         print(f"error: {err}", file=sys.stderr)
         return 2
     print(f"{row['case']}, {row['ndof']} unknowns, t = {row['t_start']:.4f} -> "
-          f"{row['t_end']:.4f} s, {row['steps']} steps"
+          f"{row['t_end']:.4f} s, {row['steps']} steps of {row['dt']:g} s"
           + (f", {row['settings']}" if row["settings"] else ""))
     print(f"  Newton iterations per step   {row['newton_per_step']:.2f}")
     print(f"  factorisations per step      {row['factorizations_per_step']:.3f}")

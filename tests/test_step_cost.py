@@ -46,6 +46,17 @@ def test_newton_settings_can_be_changed_for_the_stretch(flag_checkpoint):
     assert row["settings"] == {"newton_step_rtol": "1e-2"} and row["steps"] == 1
 
 
+def test_the_time_step_can_be_changed_for_the_stretch(flag_checkpoint):
+    path, whole = flag_checkpoint
+    row = step_cost.measure(str(path), 2, {"dt": "0.005"})
+    assert row["dt"] == 0.005 and row["steps"] == 2
+    assert row["t_end"] == pytest.approx(0.04)
+    # two half steps end near the run's own step to 0.04 s (the schemes' time errors apart)
+    uy = whole.series["uy_A"][-2]
+    assert row["uy_A_end"] == pytest.approx(uy, rel=0.05)
+    assert row["uy_A_end"] != pytest.approx(uy, rel=1e-9)
+
+
 @pytest.mark.parametrize("args, names", [
     (["--set", "order=3"], "'order'"),
     (["--set", "newton_step_rtol=7"], "'newton_step_rtol'"),
