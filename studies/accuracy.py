@@ -37,6 +37,7 @@ def main(argv=None) -> int:
 
     from models import get_scene
     from workbench import ladder as lad
+    from workbench.cli import parse_sets
     from workbench.errors import InputError
     from workbench.parallel import threads
 
@@ -44,7 +45,7 @@ def main(argv=None) -> int:
         scene = get_scene(args.scene)
         if scene.ladder is None:
             raise InputError("scene", args.scene, "a scene with an accuracy ladder")
-        spec = scene.ladder(dict(s.partition("=")[::2] for s in args.set))
+        spec = scene.ladder(parse_sets(args.set))
         for _, values in spec.rungs:  # reject a bad ladder before anything runs
             scene.make_config({**spec.base, **values})
     except InputError as err:

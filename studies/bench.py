@@ -134,11 +134,12 @@ def main(argv=None) -> int:
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.add_argument("--out", metavar="DIR", help="write each case's result (HDF5) to DIR/CASE")
     args = p.parse_args(argv)
+    from workbench.cli import parse_sets
     from workbench.errors import InputError
 
     cases = args.cases.split(",") if args.cases else list(DEFAULT_CASES[args.scene])
-    extra = dict(s.partition("=")[::2] for s in args.set)
     try:
+        extra = parse_sets(args.set)
         if args.from_json:
             with open(args.from_json) as f:
                 rows = json.load(f)

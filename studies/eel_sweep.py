@@ -28,10 +28,6 @@ COLUMNS = ("frequency", "water_depth", "status", "swim_speed", "swim_speed_chang
            "wavelength_ratio_with_tail", "wall_time_s")
 
 
-def _floats(text: str) -> list[float]:
-    return [float(v) for v in text.split(",") if v.strip()]
-
-
 def _direct(runs: list[dict]) -> list[dict]:
     from models import soft_eel as se
     from workbench.errors import NumericalError
@@ -95,9 +91,18 @@ def main(argv=None) -> int:
     p.add_argument("--out", default="results/eel_sweep")
     args = p.parse_args(argv)
 
-    base = {"mode": args.mode, **dict(kv.split("=", 1) for kv in args.set)}
-    runs = [{**base, "frequency": f} for f in _floats(args.frequencies)]
-    runs += [{**base, "water_depth": d, "frequency": 0.9} for d in _floats(args.depths)]
+    from workbench.cli import parse_numbers, parse_sets
+    from workbench.errors import InputError
+
+    try:
+        base = {"mode": args.mode, **parse_sets(args.set)}
+        runs = [{**base, "frequency": f} for f in parse_numbers(args.frequencies,
+                                                                "--frequencies")]
+        runs += [{**base, "water_depth": d, "frequency": 0.9}
+                 for d in parse_numbers(args.depths, "--depths")]
+    except InputError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
     t0 = time.perf_counter()
     rows = _direct(runs) if args.direct else _service(runs, args.url, args.token, args.workers)
     out = Path(args.out)

@@ -37,7 +37,9 @@ COARSE_PARAMS = {"body_h": "0.004", "far_h": "0.08", "cycles": "2"}
 def frequencies_from(text: str | None, start: float = 1.0, stop: float = 25.0,
                      step: float = 1.0) -> list[float]:
     if text:
-        return [float(f) for f in text.split(",") if f.strip()]
+        from workbench.cli import parse_numbers
+
+        return parse_numbers(text, "--frequencies")
     n = int(round((stop - start) / step))
     return [round(start + i * step, 10) for i in range(n + 1)]
 
@@ -175,12 +177,17 @@ def main(argv=None) -> int:
     p.add_argument("--out", default="fish_sweep", help="output directory")
     args = p.parse_args(argv)
 
+    from workbench.cli import parse_sets
     from workbench.errors import InputError
 
     preset = COARSE_PARAMS if args.coarse else {}
-    base = {"dim": args.dim, **preset, **dict(s.partition("=")[::2] for s in args.set)}
-    freqs = frequencies_from(args.frequencies or (COARSE_FREQUENCIES if args.coarse else None),
-                             step=args.step)
+    try:
+        base = {"dim": args.dim, **preset, **parse_sets(args.set)}
+        freqs = frequencies_from(args.frequencies
+                                 or (COARSE_FREQUENCIES if args.coarse else None), step=args.step)
+    except InputError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
     out = Path(args.out)
     (out / "runs").mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()

@@ -210,10 +210,15 @@ def main(argv=None) -> int:
     p.add_argument("--out", default="pneunet_rates", help="output directory")
     args = p.parse_args(argv)
 
+    from workbench.cli import parse_numbers, parse_sets
     from workbench.errors import InputError
 
-    rates = [float(r) for r in args.rates.split(",")] if args.rates else list(RATES)
-    base = {"variant": args.variant, **dict(s.partition("=")[::2] for s in args.set)}
+    try:
+        rates = parse_numbers(args.rates, "--rates") if args.rates else list(RATES)
+        base = {"variant": args.variant, **parse_sets(args.set)}
+    except InputError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
     out = Path(args.out)
     (out / "runs").mkdir(parents=True, exist_ok=True)
     (out / "config.json").write_text(json.dumps({"base": base, "rates": rates}, indent=1))

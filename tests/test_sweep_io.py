@@ -58,3 +58,36 @@ def test_pressurisation_verdict_needs_both_runs_at_the_peak(tmp_path):
     assert partial["fem_good_enough"] is None and partial["pressure_reached"] == 1e4
     written = json.loads((tmp_path / "verdict.json").read_text())["rates"]
     assert written[1]["fem_good_enough"] is None
+
+
+def test_number_lists_take_positive_numbers_and_name_the_option():
+    from workbench.cli import parse_numbers
+    from workbench.errors import InputError
+
+    assert parse_numbers("1, 2.5,,10", "--frequencies") == [1.0, 2.5, 10.0]
+    assert parse_numbers("", "--depths") == []
+    for bad in ("1,x", "0.5,-1", "0", "nan", "1,inf"):
+        with pytest.raises(InputError) as err:
+            parse_numbers(bad, "--rates")
+        assert "--rates" in str(err.value) and bad in str(err.value)
+
+
+@pytest.mark.parametrize("study, args, names", [
+    ("fish_frequency_sweep", ["--frequencies", "2,five"], "--frequencies"),
+    ("fish_frequency_sweep", ["--set", "cycles"], "--set"),
+    ("pneunet_pressurisation_rate", ["--rates", "0.1,-1"], "--rates"),
+    ("pneunet_pressurisation_rate", ["--set", "=3"], "--set"),
+    ("eel_sweep", ["--depths", "0.02,deep"], "--depths"),
+    ("eel_sweep", ["--set", "frequency"], "--set"),
+    ("bench", ["turek_hron", "--set", "order"], "--set"),
+    ("accuracy", ["turek_hron", "--set", "level"], "--set"),
+])
+def test_the_studies_refuse_bad_lists_and_settings_before_any_run(tmp_path, capsys, study,
+                                                                  args, names):
+    import importlib
+
+    module = importlib.import_module(f"studies.{study}")
+    out = ["--out", str(tmp_path / "out")] if study not in ("bench", "accuracy") else []
+    assert module.main([*args, *out]) == 2
+    assert f"'{names}'" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()

@@ -51,6 +51,24 @@ def parse_sets(items: list[str]) -> dict[str, str]:
     return values
 
 
+def parse_numbers(text: str, option: str) -> list[float]:
+    """A comma-separated list of positive numbers (``--frequencies 1,2.5,10``); blank
+    items are skipped, anything else that is not a finite number > 0 is an
+    :class:`InputError` on ``option``."""
+    values = []
+    for item in text.split(","):
+        if not item.strip():
+            continue
+        try:
+            value = float(item)
+        except ValueError:
+            value = math.nan
+        if not (math.isfinite(value) and value > 0):
+            raise InputError(option, text, "comma-separated numbers > 0")
+        values.append(value)
+    return values
+
+
 def _fmt(v) -> str:
     if v is None or (isinstance(v, float) and not math.isfinite(v)):
         return "-"
