@@ -6,6 +6,7 @@ pytest picks them up from the module's namespace.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import subprocess
 import sys
@@ -104,39 +105,48 @@ def _python_path() -> str:
     return (path + os.pathsep if path else "") + str(REPO)
 
 
-@pytest.fixture(scope="module")
-def dask_cluster(tmp_path_factory) -> Iterator[str]:
-    """A real Dask cluster on loopback: ``dask scheduler`` and one ``dask worker`` process.
+@contextlib.contextmanager
+def local_dask_cluster(logs: Path, workers: int = 1) -> Iterator[tuple[str, list]]:
+    """A real Dask cluster on loopback: a ``dask scheduler`` process and ``workers``
+    ``dask worker`` processes of one thread each (``OMP_NUM_THREADS=1``, as a solver
+    core should; no nanny, so a killed worker stays dead).
 
-    Yields the scheduler address.  The worker has one thread and
-    ``OMP_NUM_THREADS=1``, as a solver core should.
+    Yields the scheduler address and the worker processes.
     """
-    logs = tmp_path_factory.mktemp("dask")
     port = free_port()
     address = f"tcp://127.0.0.1:{port}"
     env = {**os.environ, "PYTHONPATH": _python_path(), "OMP_NUM_THREADS": "1",
            "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
     dask = str(Path(sys.executable).with_name("dask"))
+    commands = [("scheduler", [dask, "scheduler", "--host", "127.0.0.1", "--port", str(port),
+                               "--no-dashboard"])]
+    commands += [(f"worker{i}", [dask, "worker", address, "--host", "127.0.0.1", "--nthreads",
+                                 "1", "--no-nanny", "--no-dashboard", "--memory-limit", "0"])
+                 for i in range(workers)]
     procs = []
     try:
-        for name, cmd in (
-                ("scheduler", [dask, "scheduler", "--host", "127.0.0.1", "--port", str(port),
-                               "--no-dashboard"]),
-                ("worker", [dask, "worker", address, "--host", "127.0.0.1", "--nthreads", "1",
-                            "--no-nanny", "--no-dashboard", "--memory-limit", "0"])):
+        for name, cmd in commands:
             with open(logs / f"{name}.log", "wb") as log:
                 procs.append(subprocess.Popen(cmd, env=env, cwd=logs, stdout=log,
                                               stderr=subprocess.STDOUT))
         from distributed import Client
 
         with Client(address, timeout=30) as client:
-            client.wait_for_workers(1, timeout=60)
-        yield address
+            client.wait_for_workers(workers, timeout=60)
+        yield address, procs[1:]
     finally:
-        for proc in reversed(procs):  # the worker first, while its scheduler is still there
+        for proc in reversed(procs):  # the workers first, while their scheduler is still there
             proc.terminate()
             try:
                 proc.wait(10)
             except subprocess.TimeoutExpired:
                 proc.kill()
                 proc.wait()
+
+
+@pytest.fixture(scope="module")
+def dask_cluster(tmp_path_factory) -> Iterator[str]:
+    """A real Dask cluster on loopback with one single-thread worker
+    (:func:`local_dask_cluster`); yields the scheduler address."""
+    with local_dask_cluster(tmp_path_factory.mktemp("dask")) as (address, _workers):
+        yield address

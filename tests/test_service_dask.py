@@ -8,6 +8,7 @@ from service_fixtures import (  # noqa: F401
     UNSTEADY,
     dask_cluster,
     http,
+    local_dask_cluster,
     start_service,
     wait_for,
     wait_job,
@@ -55,3 +56,47 @@ def test_cancel_and_progress_on_dask_cluster(dask_service):
     # the cluster's only thread is free again
     nxt = api.post("/jobs", json={"scene": "turek_hron", "params": STEADY}).json()["id"]
     assert wait_job(api, nxt)["state"] == "succeeded"
+
+
+def test_a_job_of_a_lost_dask_worker_goes_on_from_its_checkpoint(start_service, tmp_path):  # noqa: F811
+    """The worker running a job is killed half way; the job ends on the other worker,
+    resumed from the checkpoint its task handed to the scheduler."""
+    import os
+    import signal
+
+    import numpy as np
+    from distributed import Client, Variable
+
+    from service.executors.dask_executor import checkpoint_variable_name
+    from workbench.result import Result
+
+    logs = tmp_path / "dask"
+    logs.mkdir()
+    with local_dask_cluster(logs, workers=2) as (address, _workers), \
+            Client(address, timeout=30) as client:
+        svc = start_service(workers=0, args=["--executor", "dask", "--scheduler", address,
+                                             "--checkpoint-every-s", "0"])
+        with http(svc) as api:
+            job_id = api.post("/jobs", json={"scene": "turek_hron",
+                                             "params": UNSTEADY}).json()["id"]
+            saved = Variable(checkpoint_variable_name(job_id), client=client)
+
+            def half_way():
+                job = api.get(f"/jobs/{job_id}").json()
+                return (job["progress"]["fraction"] or 0) > 0.3 and saved.get(timeout=5)
+            wait_for(half_way, 120, what="a job half way with a checkpoint on the scheduler")
+            running = [a for a, keys in client.processing().items() if keys]
+            assert len(running) == 1
+            pid = client.run(os.getpid, workers=running)[running[0]]
+            os.kill(pid, signal.SIGKILL)
+            job = wait_job(api, job_id, timeout=180)
+            assert job["state"] == "succeeded" and job["attempts"] in (1, 2)
+            path = tmp_path / "resumed.h5"
+            path.write_bytes(api.get(job["result"]).content)
+            with pytest.raises(TimeoutError):  # dropped with the finished job
+                saved.get(timeout=1)
+        svc.stop()  # while its scheduler is still there
+    res = Result.from_hdf5(path)
+    assert res.metadata["resumed"]["step"] > 0.3 * 200  # went on, not from the start
+    t = res.series["time"]
+    assert len(t) == 201 and np.all(np.diff(t) > 0)  # every step once

@@ -7,6 +7,15 @@ Dask ``Event`` for a cancel request; it returns its outcome together with the
 bytes of its HDF5 result, which the service writes into its own data
 directory, so the cluster needs no shared file system and no database access.
 
+Checkpoints travel the same way: the task hands each new checkpoint file of
+its run (written at most every ``checkpoint_every_s`` seconds, as on the
+service's own workers) to a Dask ``Variable`` named after the job, which the
+scheduler holds, and a task starts from the checkpoint it finds there.  A job
+whose Dask worker is lost -- the scheduler then runs its task again on
+another worker, or the service requeues it -- so goes on from its last
+checkpoint instead of from the start.  The variable is deleted when the job
+ends; a scheduler that is restarted has lost them, and its jobs start over.
+
 Dask workers must be able to import this repository (``service``, ``models``,
 ``workbench``) and should be started with ``OMP_NUM_THREADS=1`` and
 ``--nthreads 1`` per solver core.
@@ -36,22 +45,66 @@ def cancel_event_name(job_id: str, attempt: int) -> str:
     return f"fsi-cancel-{job_id}-{attempt}"
 
 
-def run_on_worker(job: dict[str, Any], threads: int = 1) -> dict[str, Any]:
-    """The Dask task of a job: run it, return its outcome and result file bytes (``h5``)."""
+def checkpoint_variable_name(job_id: str) -> str:
+    """Name of the Dask ``Variable`` that holds the bytes of a job's last checkpoint."""
+    return f"fsi-checkpoint-{job_id}"
+
+
+class _ShippedCheckpoint:
+    """A run's checkpoint file and the job's checkpoint ``Variable`` on the scheduler."""
+
+    def __init__(self, path: Path, job_id: str):
+        from distributed import Variable
+
+        self.path = path
+        self.variable = Variable(checkpoint_variable_name(job_id))
+        self._sent = None  # modification time of the file last handed over
+
+    def fetch(self) -> bool:
+        """Write the job's last checkpoint (if the scheduler holds one) to ``path``."""
+        try:
+            data = self.variable.get(timeout=1)
+        except TimeoutError:  # none set: a first attempt
+            return False
+        self.path.write_bytes(data)
+        self._sent = self.path.stat().st_mtime_ns
+        return True
+
+    def ship(self) -> None:
+        """Hand a checkpoint file written since the last call to the scheduler (checkpoints
+        are renamed into place whole, so the file read is always a complete one)."""
+        try:
+            mtime = self.path.stat().st_mtime_ns
+        except FileNotFoundError:
+            return
+        if mtime != self._sent:
+            self.variable.set(self.path.read_bytes())
+            self._sent = mtime
+
+
+def run_on_worker(job: dict[str, Any], threads: int = 1,
+                  checkpoint_every: float = 60.0) -> dict[str, Any]:
+    """The Dask task of a job: run it, return its outcome and result file bytes (``h5``);
+    checkpoints go to and come from the job's checkpoint ``Variable``."""
     from distributed import Event, get_worker
 
     worker = get_worker()
     cancel = Event(cancel_event_name(job["id"], job["attempts"]))
 
-    def report(t: float, t_end: float) -> bool:
-        worker.log_event(PROGRESS_TOPIC, {"job": job["id"], "attempt": job["attempts"],
-                                          "t": t, "t_end": t_end})
-        return cancel.is_set()
-
     with tempfile.TemporaryDirectory(prefix="fsi-job-") as tmp:
+        shipped = _ShippedCheckpoint(Path(tmp) / "checkpoint.h5", job["id"])
+        shipped.fetch()
+
+        def report(t: float, t_end: float) -> bool:
+            shipped.ship()
+            worker.log_event(PROGRESS_TOPIC, {"job": job["id"], "attempt": job["attempts"],
+                                              "t": t, "t_end": t_end})
+            return cancel.is_set()
+
         path = Path(tmp) / "result.h5"
         outcome = execute(job["scene"], job["params"], path, progress=Throttled(report, 0.5),
-                          out_dir=Path(tmp) / "out", threads=threads)
+                          out_dir=Path(tmp) / "out", threads=threads,
+                          checkpoint=shipped.path, checkpoint_every=checkpoint_every)
         outcome["h5"] = path.read_bytes() if path.exists() else None
     outcome["dask_worker"] = worker.address
     return outcome
@@ -129,9 +182,12 @@ class DaskExecutor:
         except Exception as exc:  # worker lost, task cancelled by the cluster, ...
             self.store.requeue(self.settings.max_attempts, f"dask task failed: {exc!r}",
                                workers=[lease.worker])
+            if self.store.job(job_id)["state"] != "queued":  # given up or cancelled: no retry
+                self._drop_checkpoint(job_id)
             return
         finally:
             self._clear_event(lease)
+        self._drop_checkpoint(job_id)
         data = outcome.pop("h5", None)
         outcome.pop("dask_worker", None)
         tmp = final = None
@@ -149,6 +205,14 @@ class DaskExecutor:
             Event(cancel_event_name(lease.job_id, lease.attempt), client=self.client).clear()
         except Exception:
             log.warning("could not clear the cancel event of job %s", lease.job_id)
+
+    def _drop_checkpoint(self, job_id: str) -> None:
+        from distributed import Variable
+
+        try:
+            Variable(checkpoint_variable_name(job_id), client=self.client).delete()
+        except Exception:
+            log.warning("could not delete the checkpoint variable of job %s", job_id)
 
     def _forward_cancels(self) -> None:
         from distributed import Event
@@ -168,6 +232,7 @@ class DaskExecutor:
                 return
             lease = Lease(job["id"], worker_id, job["attempts"])
             future = self.client.submit(run_on_worker, job, self.settings.threads,
+                                        self.settings.checkpoint_every_s,
                                         key=f"fsi-job-{job['id']}-{job['attempts']}",
                                         pure=False)
             self._inflight[job["id"]] = (future, lease)
