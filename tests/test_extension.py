@@ -128,3 +128,20 @@ def test_only_the_pseudo_solid_extension_carries_a_large_rotation(extension):
     problem.relax_extension()
     pts = problem.mesh.MapToAllElements({ET.TRIG: IntegrationRule(ET.TRIG, 4)}, air)
     assert np.abs(np.asarray(d(pts)) - np.asarray(rotation(pts))).max() < 1e-9
+
+
+@pytest.mark.parametrize("name, split", [("harmonic_meshdep2", True), ("pseudo_solid", False)])
+def test_a_linear_extension_is_assembled_once_apart_from_the_flow(name, split):
+    """A linear extension is a matrix of its own (not a row block of every fluid element
+    matrix); a nonlinear one stays in the residual form; the residual is defined either
+    way."""
+    from models import turek_hron as th
+    from workbench.params import make_config
+
+    _, problem = th.build(make_config(th.Config, {"case": "FSI1", "order": 2,
+                                                  "extension": name}))
+    assert (problem.a_linear is not None) == split
+    assert getattr(get_extension(name), "linear") == split
+    problem.set_dirichlet()
+    r0 = problem.newton.residual_norm()
+    assert np.isfinite(r0) and r0 > 0

@@ -374,3 +374,44 @@ def test_settings_from_a_scene_config():
 def test_an_unknown_rule_is_rejected_by_name(name, value):
     with pytest.raises(InputError, match=name):
         NewtonSettings(**{name: value})
+
+
+def test_a_linear_part_given_as_a_matrix_takes_the_iterations_of_the_whole_form():
+    """``R = a(x) + L x + f`` with L assembled once (defined on part of the domain only, so
+    its pattern is a strict part of the Jacobian's) iterates exactly as with L in ``a``."""
+    from netgen.occ import Glue, OCCGeometry, Rectangle
+    from ngsolve import x, y
+
+    left = Rectangle(0.5, 1).Face()
+    left.faces.name = "left"
+    right = Rectangle(0.5, 1).Face().Move((0.5, 0, 0))
+    right.faces.name = "right"
+    mesh = Mesh(OCCGeometry(Glue([left, right]), dim=2).GenerateMesh(maxh=0.1))
+    V = H1(mesh, order=2, dirichlet=".*")
+    u, v = V.TnT()
+    nonlinear = (grad(u) * grad(v) + 50 * u**3 * v) * dx
+    lin = 30 * (x + y) * grad(u)[0] * v * dx(definedon=mesh.Materials("left"))
+    f = LinearForm(V)
+    f += -v * dx
+    f.Assemble()
+    runs = []
+    for split in (False, True):
+        a = BilinearForm(V)
+        a += nonlinear
+        L = None
+        if split:
+            part = BilinearForm(V)
+            part += lin
+            part.Assemble()
+            L = part.mat
+        else:
+            a += lin
+        gf = GridFunction(V)
+        stats = Newton(a, f, gf, V.FreeDofs(), "umfpack", linear=L).solve()
+        runs.append((stats.residuals, gf.vec.FV().NumPy().copy()))
+        if split:
+            assert 0 < L.nze < a.mat.nze  # the part's pattern is a strict part
+    (res_whole, x_whole), (res_split, x_split) = runs
+    assert len(res_split) == len(res_whole) > 2
+    assert res_split == pytest.approx(res_whole, rel=1e-8, abs=1e-14)
+    assert np.max(np.abs(x_split - x_whole)) < 1e-12 * np.max(np.abs(x_whole))

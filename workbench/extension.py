@@ -25,17 +25,19 @@ Extension = Callable[..., object]
 EXTENSIONS: dict[str, Extension] = {}
 
 
-def register(name: str):
-    """Decorator adding an extension operator to :data:`EXTENSIONS`."""
+def register(name: str, linear: bool = False):
+    """Decorator adding an extension operator to :data:`EXTENSIONS`; ``linear``: its
+    integrand is linear in ``d`` (the problem then assembles its matrix once)."""
 
     def deco(fn: Extension) -> Extension:
+        fn.linear = linear
         EXTENSIONS[name] = fn
         return fn
 
     return deco
 
 
-@register("harmonic")
+@register("harmonic", linear=True)
 def harmonic(d, z, mesh):
     """Plain harmonic extension: (grad d, grad z)."""
     from ngsolve import Grad, InnerProduct
@@ -43,7 +45,7 @@ def harmonic(d, z, mesh):
     return SCALE * InnerProduct(Grad(d), Grad(z))
 
 
-@register("harmonic_meshdep")
+@register("harmonic_meshdep", linear=True)
 def harmonic_meshdep(d, z, mesh):
     """Harmonic extension with stiffness 1/h: small elements (near the solid) move stiffly.
 
@@ -56,7 +58,7 @@ def harmonic_meshdep(d, z, mesh):
     return SCALE * (1.0 / h) * InnerProduct(Grad(d), Grad(z))
 
 
-@register("harmonic_meshdep2")
+@register("harmonic_meshdep2", linear=True)
 def harmonic_meshdep2(d, z, mesh):
     """Harmonic extension with stiffness h_min / h^2: stiffening grows with the square.
 

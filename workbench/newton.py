@@ -134,7 +134,7 @@ MAX_REFINEMENT = 5
 
 
 class Newton:
-    """Damped (quasi-)Newton solver for ``R(x) = a.Apply(x) + rhs = 0`` on the free dofs.
+    """Damped (quasi-)Newton solver for ``R(x) = a.Apply(x) + L x + rhs = 0`` on the free dofs.
 
     Parameters
     ----------
@@ -149,6 +149,10 @@ class Newton:
         BitArray of the unknowns.
     solver:
         Sparse direct solver name for ``Inverse``.
+    linear:
+        The matrix ``L`` of a part of the residual that is linear in ``x``
+        (assembled once by the caller), or None.  Its entries are added to
+        every assembled Jacobian; its pattern must lie within the Jacobian's.
 
     The Jacobian is factorised row-equilibrated: each row divided by its
     largest entry (``D J du = D R``, the same correction in exact arithmetic).
@@ -163,8 +167,10 @@ class Newton:
     """
 
     def __init__(self, a, rhs, x, freedofs, solver: str, settings: NewtonSettings | None = None,
-                 coupling=None):
+                 coupling=None, linear=None):
         self.a, self.rhs, self.x = a, rhs, x
+        self.linear = linear
+        self._linear_pos = None  # (matrix, nze, positions of L's entries in its values)
         self.freedofs = freedofs
         # a form assembled with condense=True: its matrix is the Schur complement on the
         # coupling dofs; the element-interior unknowns are recovered after each solve
@@ -202,6 +208,8 @@ class Newton:
     def residual_norm(self) -> float:
         """Evaluate the residual at the current iterate into ``self._r``; its free-dof norm."""
         self.a.Apply(self.x.vec, self._r)
+        if self.linear is not None:
+            self._r.data += self.linear * self.x.vec
         if self.rhs is not None:
             self._r.data += self.rhs.vec
         self._tmp.data = self._proj * self._r
@@ -219,6 +227,8 @@ class Newton:
         t0 = perf_counter()
         self.a.AssembleLinearization(self.x.vec)
         mat = self.a.mat
+        if self.linear is not None:
+            self._add_linear(mat)
         self._equilibrate(mat)
         # the kept reference makes pybind11 hand back the same wrapper for the same matrix
         if (self._factorization is not None and mat is self._pattern[0]
@@ -235,6 +245,15 @@ class Newton:
         spent = perf_counter() - t0
         self.seconds_refreshing += spent
         self.seconds_factorize = _mean(self.seconds_factorize, spent)
+
+    def _add_linear(self, mat) -> None:
+        """Add the linear part's entries to the assembled ``mat`` in place (their places in
+        its values are found once per pattern)."""
+        if (self._linear_pos is None or self._linear_pos[0] is not mat
+                or self._linear_pos[1] != mat.nze):
+            self._linear_pos = (mat, mat.nze, _positions_within(mat, self.linear))
+        values = np.asarray(mat.CSR()[0])
+        values[self._linear_pos[2]] += np.asarray(self.linear.CSR()[0])
 
     def _equilibrate(self, mat) -> None:
         """Divide each row of ``mat`` by its largest entry in place; keep the factors."""
@@ -508,6 +527,23 @@ class Newton:
         if not math.isfinite(res):
             raise NewtonDivergence("residual is not finite (NaN or overflow)", time=time,
                                    step=step, residuals=stats.residuals)
+
+
+def _positions_within(mat, part) -> np.ndarray:
+    """The index in ``mat``'s CSR values of each entry of ``part`` (same dimensions, its
+    pattern within ``mat``'s)."""
+    def keys(m):
+        _, cols, ptr = m.CSR()
+        ptr = np.asarray(ptr).astype(np.int64)
+        rows = np.repeat(np.arange(len(ptr) - 1, dtype=np.int64), np.diff(ptr))
+        return rows * m.width + np.asarray(cols).astype(np.int64)
+
+    whole, sub = keys(mat), keys(part)
+    order = np.argsort(whole, kind="stable")
+    found = order[np.minimum(np.searchsorted(whole[order], sub), len(whole) - 1)]
+    if not np.array_equal(whole[found], sub):
+        raise ValueError("the linear part's sparsity pattern is not within the Jacobian's")
+    return found
 
 
 def _mean(previous: float | None, value: float, weight: float = 0.2) -> float:

@@ -347,7 +347,8 @@ class MonolithicProblem:
         self._step_reference = None  # NewtonSettings.step_reference 'last_level'
         self._build_forms(get_extension(extension) if self.fsi else None)
         self.newton = Newton(self.a, self.b, self.gfu, self.X.FreeDofs(), self.solver,
-                             newton, coupling=self.X.FreeDofs(True) if self.hu_washizu else None)
+                             newton, coupling=self.X.FreeDofs(True) if self.hu_washizu else None,
+                             linear=self._linear_matrix())
         self._build_force_probes()
         self._build_jacobian_probe()
         self._build_dirichlet_data()
@@ -418,6 +419,7 @@ class MonolithicProblem:
         v0, d0 = old.get("v"), old.get("d")
         th, dt = self.theta, self.dt
         a, b, af = _Terms(), _Terms(), _Terms()
+        linear = _Terms()  # terms linear in the unknowns: one matrix, assembled once
         energies = _Terms(energy=True)  # stored energies, where the solid's test function is d's
         # the solid's momentum and kinematic rows: tested with w and zt; swapped where
         # nothing else shares the rows (see _solid_rows_swapped); without v (steady
@@ -470,7 +472,11 @@ class MonolithicProblem:
                 a_s.add(self.bcs.backflow, term)
                 af_s.add(self.bcs.backflow, term)
             if extension is not None:
-                a.add(rf, extension(d, zt, self.mesh))
+                # a linear extension as a matrix of its own: in the fluid's integrand its
+                # test function would add a row block to every element matrix assembled
+                # (FSI3: 44 % of a Jacobian's assembly, 36 % of a residual)
+                split = getattr(extension, "linear", False) and not self.hu_washizu
+                (linear if split else a).add(rf, extension(d, zt, self.mesh))
             f = so.time_function(m.body_force)
             if f is not None:
                 force = -m.rho * kin.J * InnerProduct(f(self.time), w)
@@ -540,6 +546,10 @@ class MonolithicProblem:
                                  mesh, q, real, 1), mesh, q, real, 1)
         self.b = pairs.into(b_s.into(b.into(LinearForm(self.X), mesh, q, real, 0),
                                      mesh, q, real, 0), mesh, q, False, 0)
+        self.a_linear = None
+        if linear.terms:
+            self.a_linear = linear.into(BilinearForm(self.X), mesh, q, False, 1)
+            self.a_linear.Assemble()
         self.force_form = (af_s.into(af.into(BilinearForm(self.X), mesh, q, real, 0),
                                      mesh, q, real, 0) if af.terms else None)
         self.contact = None
@@ -699,6 +709,10 @@ class MonolithicProblem:
         i = int(np.argmin(vals))
         return float(vals[i]), tuple(float(c) for c in self._coords[i])
 
+    def _linear_matrix(self):
+        """The matrix of the residual's linear part (:attr:`a_linear`), or None."""
+        return self.a_linear.mat if self.a_linear is not None else None
+
     def relax_extension(self) -> int:
         """Solve the mesh extension in the fluid for the current solid displacement.
 
@@ -723,7 +737,8 @@ class MonolithicProblem:
         free = BitArray(mask & np.array(self.X.FreeDofs(), dtype=bool))
         # the extension rows take no right-hand side (no loads, no old level); they are
         # weighted by extension.SCALE, so no absolute tolerance
-        newton = Newton(self.a, None, self.gfu, free, self.solver, NewtonSettings(atol=0.0))
+        newton = Newton(self.a, None, self.gfu, free, self.solver, NewtonSettings(atol=0.0),
+                        linear=self._linear_matrix())
         iterations = newton.solve().iterations
         self.newton.invalidate()  # the shared matrix now holds the extension's Jacobian
         self.check_mesh(self.time.Get(), 0)
