@@ -141,7 +141,7 @@ def test_a_linear_extension_is_assembled_once_apart_from_the_flow(name, split):
     _, problem = th.build(make_config(th.Config, {"case": "FSI1", "order": 2,
                                                   "extension": name}))
     assert (problem.a_linear is not None) == split
-    assert getattr(get_extension(name), "linear") == split
+    assert get_extension(name).linear == split
     problem.set_dirichlet()
     r0 = problem.newton.residual_norm()
     assert np.isfinite(r0) and r0 > 0
