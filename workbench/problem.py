@@ -474,7 +474,8 @@ class MonolithicProblem:
             if extension is not None:
                 # a linear extension as a matrix of its own: in the fluid's integrand its
                 # test function would add a row block to every element matrix assembled
-                # (FSI3: 44 % of a Jacobian's assembly, 36 % of a residual)
+                # (FSI3, two threads: Jacobian assembly 0.21 -> 0.14 s, residual 12.4 ->
+                # 9.6 ms)
                 split = getattr(extension, "linear", False) and not self.hu_washizu
                 (linear if split else a).add(rf, extension(d, zt, self.mesh))
             f = so.time_function(m.body_force)
