@@ -25,8 +25,9 @@ class Worker:
     """The claim-and-run loop of one worker process."""
 
     def __init__(self, data_dir: Path, worker_id: str, threads: int = 1, poll: float = 0.2,
-                 checkpoint_every: float = 60.0):
+                 checkpoint_every: float = 60.0, parent_pid: int | None = None):
         self.data_dir = data_dir
+        self.parent_pid = parent_pid
         self.worker_id = worker_id
         self.threads = threads
         self.poll = poll
@@ -37,11 +38,17 @@ class Worker:
     def run_forever(self) -> None:
         """Claim and run jobs until :attr:`stopping` is set."""
         while not self.stopping.is_set():
+            if self.orphaned():  # the service is gone: claim nothing more (its successor
+                return          # requeued our job; a claim now would cost it an attempt)
             job = self.store.claim(self.worker_id)
             if job is None:
                 self.stopping.wait(self.poll)
                 continue
             self.run_job(job)
+
+    def orphaned(self) -> bool:
+        """The service process that started this worker has died."""
+        return self.parent_pid is not None and os.getppid() != self.parent_pid
 
     def run_job(self, job: dict) -> None:
         """Run one claimed job and store its outcome under its lease."""
@@ -66,10 +73,10 @@ class Worker:
         checkpoint.unlink(missing_ok=True)
 
 
-def _watch_parent(parent_pid: int, worker: Worker) -> None:
+def _watch_parent(worker: Worker) -> None:
     """Exit the process when the parent is gone (the service was killed)."""
     while True:
-        if os.getppid() != parent_pid:
+        if worker.orphaned():
             os._exit(3)
         time.sleep(0.5)
 
@@ -86,12 +93,11 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     limit_threads(args.threads)
     worker = Worker(args.data_dir, args.worker_id, args.threads, args.poll,
-                    args.checkpoint_every)
+                    args.checkpoint_every, args.parent_pid)
     signal.signal(signal.SIGTERM, lambda *_: worker.stopping.set())
     signal.signal(signal.SIGINT, lambda *_: worker.stopping.set())
     if args.parent_pid is not None:
-        threading.Thread(target=_watch_parent, args=(args.parent_pid, worker),
-                         daemon=True).start()
+        threading.Thread(target=_watch_parent, args=(worker,), daemon=True).start()
     import models  # noqa: F401  (load the scenes and NGSolve before the first claim)
 
     worker.run_forever()

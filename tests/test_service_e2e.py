@@ -162,12 +162,14 @@ def test_a_job_of_a_killed_service_resumes_from_its_checkpoint(start_service, tm
     svc2 = start_service(workers=1, args=["--checkpoint-every-s", "0"])
     with http(svc2) as api:
         job = wait_job(api, job_id, timeout=180)
-        assert job["state"] == "succeeded" and job["attempts"] == 2
+        # two attempts; a third where the killed service's worker, before it noticed and
+        # exited, took the requeued job back and lost it again (LocalExecutor requeues it)
+        assert job["state"] == "succeeded" and job["attempts"] in (2, 3)
         path = tmp_path / "resumed.h5"
         path.write_bytes(api.get(job["result"]).content)
     res = Result.from_hdf5(path)
     assert res.metadata["resumed"]["step"] > 0.3 * 200  # went on, not from the start
-    assert len(res.metadata["wall_time_segments_s"]) == 2
+    assert 2 <= len(res.metadata["wall_time_segments_s"]) <= job["attempts"]
     t = res.series["time"]
     assert len(t) == 201 and np.all(np.diff(t) > 0)  # every step once
     assert job["wall_time_s"] == pytest.approx(res.metadata["wall_time_s"])
