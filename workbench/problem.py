@@ -420,6 +420,7 @@ class MonolithicProblem:
         th, dt = self.theta, self.dt
         a, b, af = _Terms(), _Terms(), _Terms()
         linear = _Terms()  # terms linear in the unknowns: one matrix, assembled once
+        apart = _Terms()  # nonlinear terms of few unknowns: integrands of their own
         energies = _Terms(energy=True)  # stored energies, where the solid's test function is d's
         # the solid's momentum and kinematic rows: tested with w and zt; swapped where
         # nothing else shares the rows (see _solid_rows_swapped); without v (steady
@@ -472,12 +473,13 @@ class MonolithicProblem:
                 a_s.add(self.bcs.backflow, term)
                 af_s.add(self.bcs.backflow, term)
             if extension is not None:
-                # a linear extension as a matrix of its own: in the fluid's integrand its
-                # test function would add a row block to every element matrix assembled
-                # (FSI3, two threads: Jacobian assembly 0.21 -> 0.14 s, residual 12.4 ->
-                # 9.6 ms)
+                # the extension apart from the flow: in the fluid's integrand its test
+                # function would add a row block, over all of the flow's unknowns, to every
+                # element matrix and residual assembled.  A linear one is a matrix of its
+                # own (FSI3, two threads: Jacobian assembly 0.21 -> 0.14 s, residual 12.4
+                # -> 9.6 ms), a nonlinear one an integrand of its own (of d alone)
                 split = getattr(extension, "linear", False) and not self.hu_washizu
-                (linear if split else a).add(rf, extension(d, zt, self.mesh))
+                (linear if split else apart).add(rf, extension(d, zt, self.mesh))
             f = so.time_function(m.body_force)
             if f is not None:
                 force = -m.rho * kin.J * InnerProduct(f(self.time), w)
@@ -543,8 +545,9 @@ class MonolithicProblem:
 
         real, mesh, q = self.realcompile, self.mesh, self.intorder
         form = BilinearForm(self.X, condense=self.hu_washizu)
-        self.a = a_s.into(a.into(energies.into(form, mesh, q, real),
-                                 mesh, q, real, 1), mesh, q, real, 1)
+        self.a = a_s.into(apart.into(a.into(energies.into(form, mesh, q, real),
+                                            mesh, q, real, 1), mesh, q, real, 1),
+                          mesh, q, real, 1)
         self.b = pairs.into(b_s.into(b.into(LinearForm(self.X), mesh, q, real, 0),
                                      mesh, q, real, 0), mesh, q, False, 0)
         self.a_linear = None
