@@ -64,6 +64,7 @@ def test_a_job_of_a_lost_dask_worker_goes_on_from_its_checkpoint(start_service, 
     import os
     import signal
 
+    import h5py
     import numpy as np
     from distributed import Client, Variable
 
@@ -80,11 +81,22 @@ def test_a_job_of_a_lost_dask_worker_goes_on_from_its_checkpoint(start_service, 
             job_id = api.post("/jobs", json={"scene": "turek_hron",
                                              "params": UNSTEADY}).json()["id"]
             saved = Variable(checkpoint_variable_name(job_id), client=client)
+            shipped = tmp_path / "shipped.h5"
+
+            def shipped_step() -> int:
+                """The step of the checkpoint the scheduler holds (0: none yet)."""
+                try:
+                    shipped.write_bytes(saved.get(timeout=5))
+                except TimeoutError:
+                    return 0
+                with h5py.File(shipped, "r") as f:
+                    return int(f.attrs["step"])
 
             def half_way():
                 job = api.get(f"/jobs/{job_id}").json()
-                return (job["progress"]["fraction"] or 0) > 0.3 and saved.get(timeout=5)
-            wait_for(half_way, 120, what="a job half way with a checkpoint on the scheduler")
+                return (job["progress"]["fraction"] or 0) > 0.3 and shipped_step() > 0.3 * 200
+            wait_for(half_way, 120, what="a job past 30 % with its checkpoint on the scheduler")
+            at_kill = shipped_step()
             running = [a for a, keys in client.processing().items() if keys]
             assert len(running) == 1
             pid = client.run(os.getpid, workers=running)[running[0]]
@@ -97,6 +109,6 @@ def test_a_job_of_a_lost_dask_worker_goes_on_from_its_checkpoint(start_service, 
                 saved.get(timeout=1)
         svc.stop()  # while its scheduler is still there
     res = Result.from_hdf5(path)
-    assert res.metadata["resumed"]["step"] > 0.3 * 200  # went on, not from the start
+    assert res.metadata["resumed"]["step"] >= at_kill > 0.3 * 200  # went on, not from the start
     t = res.series["time"]
     assert len(t) == 201 and np.all(np.diff(t) > 0)  # every step once
