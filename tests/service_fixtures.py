@@ -106,12 +106,12 @@ def _python_path() -> str:
 
 
 @contextlib.contextmanager
-def local_dask_cluster(logs: Path, workers: int = 1) -> Iterator[tuple[str, list]]:
+def local_dask_cluster(logs: Path, workers: int = 1) -> Iterator[str]:
     """A real Dask cluster on loopback: a ``dask scheduler`` process and ``workers``
     ``dask worker`` processes of one thread each (``OMP_NUM_THREADS=1``, as a solver
     core should; no nanny, so a killed worker stays dead).
 
-    Yields the scheduler address and the worker processes.
+    Yields the scheduler address.
     """
     port = free_port()
     address = f"tcp://127.0.0.1:{port}"
@@ -133,7 +133,7 @@ def local_dask_cluster(logs: Path, workers: int = 1) -> Iterator[tuple[str, list
 
         with Client(address, timeout=30) as client:
             client.wait_for_workers(workers, timeout=60)
-        yield address, procs[1:]
+        yield address
     finally:
         for proc in reversed(procs):  # the workers first, while their scheduler is still there
             proc.terminate()
@@ -148,5 +148,5 @@ def local_dask_cluster(logs: Path, workers: int = 1) -> Iterator[tuple[str, list
 def dask_cluster(tmp_path_factory) -> Iterator[str]:
     """A real Dask cluster on loopback with one single-thread worker
     (:func:`local_dask_cluster`); yields the scheduler address."""
-    with local_dask_cluster(tmp_path_factory.mktemp("dask")) as (address, _workers):
+    with local_dask_cluster(tmp_path_factory.mktemp("dask")) as address:
         yield address

@@ -73,7 +73,7 @@ def test_a_job_of_a_lost_dask_worker_goes_on_from_its_checkpoint(start_service, 
 
     logs = tmp_path / "dask"
     logs.mkdir()
-    with local_dask_cluster(logs, workers=2) as (address, _workers), \
+    with local_dask_cluster(logs, workers=2) as address, \
             Client(address, timeout=30) as client:
         svc = start_service(workers=0, args=["--executor", "dask", "--scheduler", address,
                                              "--checkpoint-every-s", "0"])

@@ -170,7 +170,7 @@ class Newton:
                  coupling=None, linear=None):
         self.a, self.rhs, self.x = a, rhs, x
         self.linear = linear
-        self._linear_pos = None  # (matrix, nze, positions of L's entries in its values)
+        self._linear_pos = None  # positions of L's entries in the kept pattern's values
         self.freedofs = freedofs
         # a form assembled with condense=True: its matrix is the Schur complement on the
         # coupling dofs; the element-interior unknowns are recovered after each solve
@@ -227,12 +227,15 @@ class Newton:
         t0 = perf_counter()
         self.a.AssembleLinearization(self.x.vec)
         mat = self.a.mat
-        if self.linear is not None:
-            self._add_linear(mat)
-        self._equilibrate(mat)
         # the kept reference makes pybind11 hand back the same wrapper for the same matrix
-        if (self._factorization is not None and mat is self._pattern[0]
-                and mat.nze == self._pattern[1]):
+        same_pattern = (self._factorization is not None and mat is self._pattern[0]
+                        and mat.nze == self._pattern[1])
+        if self.linear is not None:
+            if not same_pattern:
+                self._linear_pos = _positions_within(mat, self.linear)
+            np.asarray(mat.CSR()[0])[self._linear_pos] += np.asarray(self.linear.CSR()[0])
+        self._equilibrate(mat)
+        if same_pattern:
             self._factorization.Update()
         else:
             dofs = self.freedofs if self.coupling is None else self.coupling
@@ -245,15 +248,6 @@ class Newton:
         spent = perf_counter() - t0
         self.seconds_refreshing += spent
         self.seconds_factorize = _mean(self.seconds_factorize, spent)
-
-    def _add_linear(self, mat) -> None:
-        """Add the linear part's entries to the assembled ``mat`` in place (their places in
-        its values are found once per pattern)."""
-        if (self._linear_pos is None or self._linear_pos[0] is not mat
-                or self._linear_pos[1] != mat.nze):
-            self._linear_pos = (mat, mat.nze, _positions_within(mat, self.linear))
-        values = np.asarray(mat.CSR()[0])
-        values[self._linear_pos[2]] += np.asarray(self.linear.CSR()[0])
 
     def _equilibrate(self, mat) -> None:
         """Divide each row of ``mat`` by its largest entry in place; keep the factors."""

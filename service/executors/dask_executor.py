@@ -34,7 +34,7 @@ from typing import Any
 
 from ..config import Settings
 from ..runner import Throttled, execute
-from ..store import Lease, Store
+from ..store import QUEUED, Lease, Store
 
 PROGRESS_TOPIC = "fsi-workbench-progress"
 log = logging.getLogger("service.dask")
@@ -182,7 +182,7 @@ class DaskExecutor:
         except Exception as exc:  # worker lost, task cancelled by the cluster, ...
             self.store.requeue(self.settings.max_attempts, f"dask task failed: {exc!r}",
                                workers=[lease.worker])
-            if self.store.job(job_id)["state"] != "queued":  # given up or cancelled: no retry
+            if self.store.job(job_id)["state"] != QUEUED:  # given up or cancelled: no retry
                 self._drop_checkpoint(job_id)
             return
         finally:
