@@ -1,0 +1,629 @@
+"""Validation against the three source papers: each paper's own cases, like for like.
+
+    python -m studies.validation                       # every paper's cases (long)
+    python -m studies.validation pneunet --cases pneunet_gravity_3d
+    python -m studies.validation robotic_fish soft_eel --list
+    python -m studies.validation --quick               # coarse versions of every case
+
+Each case is a named entry of :data:`CASES`: a scene and the ``--set``
+overrides that put it under the paper's conditions, so that every case is
+also one command line (``--list`` prints them).  Each number a paper states
+is a :class:`Row` of :data:`ROWS`: the case it is measured on, how it is
+measured from the run, the paper's values with section or figure, and the
+goal it is judged against.  A run writes ``docs/validation.md`` and
+``docs/figures/validation_<scene>.json``; ``--quick`` writes both under
+``--out`` instead (the coarse runs are no validation).
+
+Runs resume: a case whose stored entry has the same overrides is not run
+again (its measures are taken again from its ``result.h5`` where that is
+kept), and an interrupted case goes on from its checkpoint.  Exit status 0
+when every case run succeeded, 2 on bad input, 3 when a case failed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+SCENES = ("robotic_fish", "soft_eel", "pneunet")
+
+PAPERS = {
+    "robotic_fish": "Zhao, Ming, Shimojo, Inoue, Maekawa (2014), J. Robotics and "
+                    "Mechatronics 26(5): the MFC-driven soft robotic fish",
+    "soft_eel": "Sayahkarajy, Witte (2024), Actuators 13, 406: the six-segment soft eel",
+    "pneunet": "Maruthavanan, Seibel, Schlattmann (2021), Actuators 10, 163: the PneuNets "
+               "actuator with the air inside",
+}
+
+
+@dataclass(frozen=True)
+class Case:
+    """One run under a paper's conditions.
+
+    ``sets`` are the scene parameters that differ from its defaults (what
+    ``--set`` would say), ``quick`` the overrides on top of them that make
+    the coarse version run by ``--quick``; ``about`` says which of the
+    paper's conditions the case stands for.
+    """
+
+    name: str
+    scene: str
+    sets: dict[str, Any]
+    quick: dict[str, Any]
+    about: str
+
+    def params(self, quick: bool = False) -> dict[str, Any]:
+        return {**self.sets, **self.quick} if quick else dict(self.sets)
+
+    def command(self) -> str:
+        sets = " ".join(f"--set {k}={_word(v)}" for k, v in self.sets.items())
+        return f"python -m workbench run {self.scene} {sets}".rstrip()
+
+
+def _word(v: Any) -> str:
+    return str(v).lower() if isinstance(v, bool) else str(v)
+
+
+# ------------------------------------------------------------------ measures
+#: ``measure(result, case_params) -> value or None`` (SI units)
+Measure = Callable[[Any, dict], "float | None"]
+
+
+def quantity(name: str) -> Measure:
+    """The run's quantity ``name``."""
+    def measure(res, params):
+        v = res.quantities.get(name)
+        return None if v is None else float(v)
+    return measure
+
+
+def initial(name: str) -> Measure:
+    """Series ``name`` at the recorded initial state (after a static preload step)."""
+    def measure(res, params):
+        s = res.series.get(name)
+        return None if s is None or len(s) == 0 else float(s[0])
+    return measure
+
+
+def over_run(name: str, how: str) -> Measure:
+    """``min``, ``max`` or ``median`` of series ``name`` over the steps after the initial
+    state."""
+    fn = {"min": np.min, "max": np.max, "median": np.median}[how]
+
+    def measure(res, params):
+        s = res.series.get(name)
+        return None if s is None or len(s) < 2 else float(fn(np.asarray(s)[1:]))
+    return measure
+
+
+def time_of_max(name: str) -> Measure:
+    """Time at which series ``name`` is largest (after the initial state)."""
+    def measure(res, params):
+        s, t = res.series.get(name), res.series.get("time")
+        if s is None or len(s) < 2:
+            return None
+        return float(np.asarray(t)[1:][int(np.argmax(np.asarray(s)[1:]))])
+    return measure
+
+
+def cycle_amplitudes(res, frequency: float, name: str = "tail_z") -> list[float]:
+    """Half the peak-to-peak of series ``name`` in every full drive cycle of the run."""
+    t, z = np.asarray(res.series.get("time", [])), np.asarray(res.series.get(name, []))
+    if len(t) < 2:
+        return []
+    T = 1.0 / frequency
+    out = []
+    for k in range(int(np.floor(t[-1] / T + 1e-9))):
+        win = (t >= k * T - 1e-9 * T) & (t <= (k + 1) * T + 1e-9 * T)
+        if win.sum() >= 2:
+            out.append(float(0.5 * (z[win].max() - z[win].min())))
+    return out
+
+
+def last_cycle_change(frequency_key: str = "frequency") -> Measure:
+    """Relative change of the tail amplitude from the last-but-one full cycle to the last."""
+    def measure(res, params):
+        f = float(res.params.get(frequency_key, params.get(frequency_key)))
+        a = cycle_amplitudes(res, f)
+        return abs(a[-1] - a[-2]) / abs(a[-1]) if len(a) >= 2 and a[-1] else None
+    return measure
+
+
+def peak_phase_time(res, params) -> float | None:
+    """Time after the start of its cycle at which the tail is furthest out (+z) in the last
+    full drive cycle (the paper's 'time of maximum deformation' within a cycle)."""
+    f = float(res.params.get("frequency"))
+    t, z = np.asarray(res.series.get("time", [])), np.asarray(res.series.get("tail_z", []))
+    if len(t) < 2:
+        return None
+    T = 1.0 / f
+    k = int(np.floor(t[-1] / T + 1e-9)) - 1
+    win = (t >= k * T - 1e-9 * T) & (t <= (k + 1) * T + 1e-9 * T)
+    if k < 0 or win.sum() < 2:
+        return None
+    return float(t[win][int(np.argmax(z[win]))] - k * T)
+
+
+# ------------------------------------------------------------------ rows
+@dataclass(frozen=True)
+class Row:
+    """One number a paper states, and how the project's like-for-like value is found.
+
+    ``paper`` maps a source (``experiment``, ``simulation``) to its value in
+    ``unit``; ``scale`` converts the SI measure to ``unit``.  ``goal(value)``
+    (in ``unit``) says whether the project's value meets ``goal_text``; rows
+    without a goal only report.  ``evidence`` names further measures of the
+    same case that show whether the value is converged (e.g. the change over
+    the last cycle) and ``rungs`` the cases that repeat it with a finer mesh
+    or time step.
+    """
+
+    key: str
+    label: str
+    case: str
+    measure: Measure
+    unit: str
+    scale: float
+    paper: dict[str, float | str]
+    where: str
+    conditions: str
+    goal_text: str = ""
+    goal: Callable[[float], bool] | None = None
+    compare: str = "experiment"  # which paper value the difference is taken against
+    evidence: dict[str, Measure] = field(default_factory=dict)
+    rungs: tuple[str, ...] = ()
+
+
+def within(ref: float, rel: float) -> Callable[[float], bool]:
+    return lambda v: abs(v - ref) <= rel * abs(ref)
+
+
+def between(lo: float, hi: float) -> Callable[[float], bool]:
+    return lambda v: lo <= v <= hi
+
+
+# -- Zhao et al. 2014 --------------------------------------------------------
+# Drive -500..+1500 V on the two MFCs in antiphase (Sec. 2.2, 2.3); head clamped
+# (Sec. 2.3); FC-3283 tank 590 x 133 x 440 mm, open top (Sec. 2.4, Fig. 8).  The
+# waveform of the displacement sweep (Fig. 15) is not stated: the force sweep
+# (Fig. 12) is square, the drive example (Fig. 5) a sine, so both are run.  W:
+# the paper's Table 1 value (0.0533 mm) and the scene's default (0.5 mm, the
+# data sheet's free strain; docs/robotic_fish.md) are both run.
+_FISH_QUICK = {"dim": 2, "fluid": False, "cycles": 1.5, "ramp_cycles": 0.5, "body_h": 0.004,
+               "steps_per_cycle": 24, "max_dt": 0.05}
+# the square wave's switching in vacuum needs the finer step
+_FISH_QUICK_SQUARE = {**_FISH_QUICK, "steps_per_cycle": 48}
+_FISH_3D = {"dim": 3, "cycles": 6, "ramp_cycles": 1, "steps_per_cycle": 40, "max_dt": 0.025}
+_FISH_2D = {"dim": 2, "cycles": 6, "ramp_cycles": 1, "steps_per_cycle": 40, "max_dt": 0.025}
+
+FISH_CASES = (
+    Case("fish_1hz_sine_3d", "robotic_fish", {**_FISH_3D, "frequency": 1.0, "waveform": "sine"},
+         _FISH_QUICK, "3D, 1 Hz, sine drive, W = 0.5 mm"),
+    Case("fish_1hz_square_3d", "robotic_fish",
+         {**_FISH_3D, "frequency": 1.0, "waveform": "square"}, _FISH_QUICK_SQUARE,
+         "3D, 1 Hz, square drive (the force sweep's waveform), W = 0.5 mm"),
+    Case("fish_1hz_sine_3d_paper_W", "robotic_fish",
+         {**_FISH_3D, "frequency": 1.0, "waveform": "sine", "electrode_distance": 5.33e-5},
+         _FISH_QUICK, "3D, 1 Hz, sine drive, the paper's W = 0.0533 mm (Table 1, Eq. 5)"),
+    Case("fish_3hz_sine_3d", "robotic_fish", {**_FISH_3D, "frequency": 3.0, "waveform": "sine"},
+         {**_FISH_QUICK, "frequency": 3.0}, "3D, 3 Hz, sine drive (Fig. 5, Fig. 14)"),
+    Case("fish_1hz_sine_2d", "robotic_fish", {**_FISH_2D, "frequency": 1.0, "waveform": "sine"},
+         _FISH_QUICK, "2D section, 1 Hz, sine drive, W = 0.5 mm"),
+    Case("fish_1hz_square_2d", "robotic_fish",
+         {**_FISH_2D, "frequency": 1.0, "waveform": "square"}, _FISH_QUICK_SQUARE,
+         "2D section, 1 Hz, square drive, W = 0.5 mm"),
+)
+
+_TAIL_1HZ = {"experiment": 24.7, "simulation": 34.0}
+_TAIL_WHERE = "Sec. 3.2, text on Fig. 15 (the largest of the 1-25 Hz sweep)"
+_TAIL_COND = "head fixed, FC-3283, -500..+1500 V at 1 Hz; 3D prototype (float on top)"
+_STEADY = {"last_cycle_change": last_cycle_change()}
+
+FISH_ROWS = (
+    Row("tail_1hz_sine_3d", "tail-end amplitude at 1 Hz, sine", "fish_1hz_sine_3d",
+        quantity("tail_amplitude"), "mm", 1e3, _TAIL_1HZ, _TAIL_WHERE, _TAIL_COND,
+        "within 20 % of the experiment", within(24.7, 0.2), evidence=_STEADY),
+    Row("tail_1hz_square_3d", "tail-end amplitude at 1 Hz, square", "fish_1hz_square_3d",
+        quantity("tail_amplitude"), "mm", 1e3, _TAIL_1HZ, _TAIL_WHERE, _TAIL_COND,
+        "within 20 % of the experiment", within(24.7, 0.2), evidence=_STEADY),
+    Row("tail_1hz_sine_3d_paper_W", "tail-end amplitude at 1 Hz, sine, W = 0.0533 mm",
+        "fish_1hz_sine_3d_paper_W", quantity("tail_amplitude"), "mm", 1e3, _TAIL_1HZ,
+        _TAIL_WHERE, _TAIL_COND, "within 20 % of the experiment", within(24.7, 0.2),
+        evidence=_STEADY),
+    Row("tail_3hz_sine_3d", "tail-end amplitude at 3 Hz, sine", "fish_3hz_sine_3d",
+        quantity("tail_amplitude"), "mm", 1e3, {},
+        "Sec. 3.2, Fig. 14 (no value in the text: reported beside 1 Hz)",
+        "head fixed, FC-3283, -500..+1500 V at 3 Hz", evidence=_STEADY),
+    Row("peak_time_3hz_sine_3d", "time of the largest deformation in a cycle, 3 Hz",
+        "fish_3hz_sine_3d", peak_phase_time, "s", 1.0, {"simulation": 0.0845},
+        "Sec. 3.2, text on Fig. 14", "3 Hz, from the start of the drive cycle",
+        compare="simulation"),
+    Row("tail_1hz_sine_2d", "tail-end amplitude at 1 Hz, sine (2D section)",
+        "fish_1hz_sine_2d", quantity("tail_amplitude"), "mm", 1e3, _TAIL_1HZ, _TAIL_WHERE,
+        _TAIL_COND + "; here the 2D section", evidence=_STEADY),
+    Row("tail_1hz_square_2d", "tail-end amplitude at 1 Hz, square (2D section)",
+        "fish_1hz_square_2d", quantity("tail_amplitude"), "mm", 1e3, _TAIL_1HZ, _TAIL_WHERE,
+        _TAIL_COND + "; here the 2D section", evidence=_STEADY),
+)
+
+# -- Sayahkarajy & Witte 2024 -----------------------------------------------------
+# Drive 0.9 Hz (Sec. 3.1); steady swimming 28 mm/s between t = 15 and 25 s (Sec.
+# 3.1, Fig. 9); the simulation imposes the measured speed as inflow, runs 11 cycles
+# and discards 5 (Sec. 2.5, 3.2); shallow channel 200 mm wide, 60 mm deep (Sec. 2.2).
+_EEL_QUICK = {"cycles": 0.25, "steps_per_cycle": 48, "body_h": 0.005, "far_h": 0.04,
+              "tank_length": 0.7, "head_distance": 0.1, "ramp_cycles": 1.0,
+              "rise_fraction": 0.25}
+
+EEL_CASES = (
+    Case("eel_self_propelled_09hz", "soft_eel", {"mode": "self_propelled", "frequency": 0.9},
+         _EEL_QUICK, "self-propelled, 0.9 Hz, 11 cycles, muscle-length calibration"),
+    Case("eel_imposed_paper", "soft_eel",
+         {"mode": "imposed", "swim_speed": 0.028, "frequency": 0.9, "cycles": 11,
+          "discard_cycles": 5}, _EEL_QUICK,
+         "the paper's simulation: inflow 28 mm/s imposed, 11 cycles, 5 discarded"),
+    Case("eel_imposed_paper_stroke", "soft_eel",
+         {"mode": "imposed", "swim_speed": 0.028, "frequency": 0.9, "cycles": 11,
+          "discard_cycles": 5, "calibration": "stroke"}, _EEL_QUICK,
+         "as eel_imposed_paper, the other reading of the calibration (Sec. 2.3): the "
+         "stroke lambda L_n from rest"),
+)
+
+_WAVE_WHERE = "Sec. 3.2, text on Fig. 16 (markers A1-A7 from modes 2-3)"
+EEL_ROWS = (
+    Row("swim_speed_09hz", "swimming speed at 0.9 Hz", "eel_self_propelled_09hz",
+        quantity("swim_speed"), "mm/s", 1e3, {"experiment": 28.0},
+        "Sec. 3.1, text on Fig. 9", "steady phase t = 15-25 s, 0.9 Hz",
+        "within 25 % of the experiment", within(28.0, 0.25),
+        evidence={"last_change": quantity("swim_speed_change"),
+                  "spread": quantity("swim_speed_spread")}),
+    Row("wavelength_imposed", "wavelength / body length (A1-A7)", "eel_imposed_paper",
+        quantity("wavelength_ratio"), "", 1.0, {"experiment": 0.63}, _WAVE_WHERE,
+        "imposed 28 mm/s, cycles 6-11, modes 2-3", "within 0.5-0.8 (anguilliform band)",
+        between(0.5, 0.8)),
+    Row("wavelength_with_tail_imposed", "wavelength / (body + tail)", "eel_imposed_paper",
+        quantity("wavelength_ratio_with_tail"), "", 1.0, {"experiment": 0.49}, _WAVE_WHERE,
+        "imposed 28 mm/s, cycles 6-11, modes 2-3"),
+    Row("wavelength_imposed_stroke", "wavelength / body length, stroke calibration",
+        "eel_imposed_paper_stroke", quantity("wavelength_ratio"), "", 1.0,
+        {"experiment": 0.63}, _WAVE_WHERE, "as above, the stroke reading of Sec. 2.3",
+        "within 0.5-0.8 (anguilliform band)", between(0.5, 0.8)),
+    Row("wavelength_self_propelled", "wavelength / body length, self-propelled",
+        "eel_self_propelled_09hz", quantity("wavelength_ratio"), "", 1.0,
+        {"experiment": 0.63}, _WAVE_WHERE, "self-propelled at 0.9 Hz",
+        "within 0.5-0.8 (anguilliform band)", between(0.5, 0.8)),
+)
+
+# -- Maruthavanan et al. 2021 ---------------------------------------------------------
+# 3D, fixed at the first chamber's left and top faces (Sec. 2.5, App. A); a stationary
+# gravity step, then 0 -> 50 kPa at the inlet over the ramp (App. A); the slow ramp
+# with gravity (Sec. 3, App. B, Fig. A1), the fast one without (App. B, Fig. A2).
+_PN_QUICK = {"variant": "chamber2d", "h": 0.001, "h_air": 0.002, "steps": 4}
+
+PNEUNET_CASES = (
+    Case("pneunet_gravity_3d", "pneunet",
+         {"variant": "full3d", "model": "fem", "peak_pressure": 0.0, "ramp_time": 0.01,
+          "steps": 1}, {**_PN_QUICK, "steps": 1},
+         "3D, the stationary gravity step at 0 kPa (FEM: the air carries no load at rest)"),
+    Case("pneunet_ramp1s_3d", "pneunet",
+         {"variant": "full3d", "model": "fsi", "ramp_time": 1.0, "steps": 100},
+         {**_PN_QUICK, "ramp_time": 0.1},
+         "3D FSI, gravity, 0 -> 50 kPa over 1 s in 0.01 s steps"),
+    Case("pneunet_ramp01s_3d", "pneunet",
+         {"variant": "full3d", "model": "fsi", "ramp_time": 0.1, "steps": 100,
+          "gravity": False}, {**_PN_QUICK, "ramp_time": 0.01},
+         "3D FSI, no gravity, 0 -> 50 kPa over 0.1 s"),
+)
+
+_GRAVITY = "3D, 0 kPa after the stationary gravity step, right-most tip; FSI and FEM alike"
+PNEUNET_ROWS = (
+    Row("tip_dx_gravity", "tip x under gravity", "pneunet_gravity_3d", initial("tip_dx"),
+        "mm", 1e3, {"simulation": -46.0}, "Sec. 3.1, text on Fig. 5", _GRAVITY,
+        "within 10 %", within(-46.0, 0.1), compare="simulation"),
+    Row("tip_dy_gravity", "tip y under gravity", "pneunet_gravity_3d", initial("tip_dy"),
+        "mm", 1e3, {"simulation": -80.0}, "Sec. 3.1, text on Fig. 5", _GRAVITY,
+        "within 10 %", within(-80.0, 0.1), compare="simulation"),
+    Row("dP_ave_ramp1s", "dP_ave over the ramp (median)", "pneunet_ramp1s_3d",
+        over_run("dP_ave", "median"), "Pa", 1.0, {"simulation": "10-20"},
+        "App. B, text on Fig. A1", "1 s ramp, gravity", "within 10-50 Pa", between(10, 50),
+        compare="", evidence={"max": over_run("dP_ave", "max")}),
+    Row("dP_last_max_ramp1s", "dP_last maximum", "pneunet_ramp1s_3d",
+        over_run("dP_last", "max"), "Pa", 1.0, {"simulation": 50.0},
+        "App. B, text on Fig. A1 (at the first steps)", "1 s ramp, gravity",
+        compare="simulation", evidence={"at_time_s": time_of_max("dP_last")}),
+    Row("dP_ave_max_ramp01s", "dP_ave maximum", "pneunet_ramp01s_3d",
+        over_run("dP_ave", "max"), "Pa", 1.0, {"simulation": 1500.0},
+        "App. B, text on Fig. A2 (at the start)", "0.1 s ramp, no gravity",
+        "within 30 %", within(1500.0, 0.3), compare="simulation",
+        evidence={"at_time_s": time_of_max("dP_ave"),
+                  "median": over_run("dP_ave", "median")}),
+    Row("dP_first_min_ramp01s", "dP_first minimum (sign)", "pneunet_ramp01s_3d",
+        over_run("dP_first", "min"), "Pa", 1.0, {"simulation": "< 0"},
+        "App. B, text on Fig. A2", "0.1 s ramp, no gravity", "negative", lambda v: v < 0,
+        compare=""),
+)
+
+CASES = {c.name: c for c in FISH_CASES + EEL_CASES + PNEUNET_CASES}
+ROWS = {"robotic_fish": FISH_ROWS, "soft_eel": EEL_ROWS, "pneunet": PNEUNET_ROWS}
+
+
+# ------------------------------------------------------------------ running
+def _load(path: Path) -> dict:
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return {}
+
+
+def _finite(v):
+    return v if isinstance(v, (int, float)) and math.isfinite(v) else None
+
+
+def measures_of(res, case: Case, params: dict) -> dict[str, float | None]:
+    """Every row's measure and evidence on ``case``'s result (SI units)."""
+    out = {}
+    for row in ROWS[case.scene]:
+        if row.case != case.name:
+            continue
+        for key, fn in {row.key: row.measure,
+                        **{f"{row.key}.{k}": f for k, f in row.evidence.items()}}.items():
+            try:
+                out[key] = _finite(fn(res, params))
+            except (KeyError, ValueError, IndexError, TypeError):
+                out[key] = None
+    return out
+
+
+def run_case(case: Case, quick: bool, runs: Path, threads_n: int | None,
+             progress: bool = True) -> dict:
+    """Run one case (from its checkpoint where one is left) and return its stored entry."""
+    from workbench.errors import NumericalError
+    from workbench.parallel import threads
+    from workbench.progress import TimeBar
+    from workbench.runner import checkpointing
+
+    from models import get_scene
+
+    scene = get_scene(case.scene)
+    params = case.params(quick)
+    config = scene.make_config(params)
+    out_dir = runs / case.name
+    out_dir.mkdir(parents=True, exist_ok=True)
+    ck = out_dir / "checkpoint.h5"
+    bar = TimeBar(case.name, enabled=progress)
+    t0 = time.perf_counter()
+    error = None
+    try:
+        with threads(threads_n), checkpointing(path=ck, every_s=120.0,
+                                               resume=ck if ck.exists() else None,
+                                               strict=False):
+            res = scene.run(config, progress=bar, out_dir=out_dir)
+    except NumericalError as err:
+        res, error = err.result, err.to_dict()
+    finally:
+        bar.close()
+    entry = {"sets": params, "status": res.status if res is not None else "failed",
+             "wall_time_s": res.wall_time_s if res is not None else time.perf_counter() - t0,
+             "ndof": res.ndof if res is not None else None,
+             "newton_iterations_per_step": (res.metadata.get("newton_iterations_per_step")
+                                            if res is not None else None),
+             "factorizations_per_step": (res.metadata.get("factorizations_per_step")
+                                         if res is not None else None),
+             "steps": res.metadata.get("steps") if res is not None else None,
+             "failed_steps": res.metadata.get("failed_steps") if res is not None else None,
+             "quantities": res.quantities if res is not None else {},
+             "measures": measures_of(res, case, params) if res is not None else {},
+             "error": error}
+    if entry["status"] == "succeeded" and ck.exists():
+        ck.unlink()
+    return entry
+
+
+def refresh_measures(case: Case, entry: dict, h5: Path) -> dict:
+    """``entry`` with ``case``'s measures taken again from the kept ``result.h5`` (a measure
+    added or changed since the run); the entry as it is where the file is gone."""
+    from workbench.result import Result
+
+    if not h5.exists():
+        return entry
+    try:
+        res = Result.from_hdf5(h5)
+    except (OSError, ValueError, KeyError):
+        return entry
+    return {**entry, "measures": measures_of(res, case, entry["sets"])}
+
+
+# ------------------------------------------------------------------ reporting
+def row_report(row: Row, entry: dict | None) -> dict:
+    """A row with the project's value, its difference from the paper and the verdict."""
+    out = {"key": row.key, "label": row.label, "case": row.case, "unit": row.unit,
+           "paper": row.paper, "where": row.where, "conditions": row.conditions,
+           "goal": row.goal_text or None, "value": None, "difference": None, "meets_goal": None,
+           "evidence": {}, "status": entry["status"] if entry else "not run"}
+    if not entry:
+        return out
+    m = entry.get("measures", {})
+    v = m.get(row.key)
+    if v is not None:
+        v *= row.scale
+        out["value"] = v
+        ref = row.paper.get(row.compare) if row.compare else None
+        if isinstance(ref, (int, float)) and ref:
+            out["difference"] = (v - ref) / abs(ref)
+        if row.goal is not None:
+            out["meets_goal"] = bool(row.goal(v))
+    out["evidence"] = {k: m.get(f"{row.key}.{k}") for k in row.evidence}
+    out["wall_time_s"], out["ndof"] = entry.get("wall_time_s"), entry.get("ndof")
+    return out
+
+
+def _num(v, unit: str = "") -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, str):
+        return v
+    return f"{v:.4g}" + (f" {unit}" if unit else "")
+
+
+def _paper_cell(row: Row) -> str:
+    return "; ".join(f"{k} {_num(v, row.unit)}" for k, v in row.paper.items()) or "-"
+
+
+def markdown(reports: dict[str, dict], quick: bool) -> str:
+    """``docs/validation.md`` from the scenes' reports (:func:`scene_report`)."""
+    lines = ["# Validation against the source papers", ""]
+    if quick:
+        lines += ["**Coarse `--quick` runs: these numbers exercise the study, they validate "
+                  "nothing.**", ""]
+    lines += ["Written by `python -m studies.validation` from its runs "
+              "(`docs/figures/validation_<scene>.json`); do not edit by hand. Each row is a "
+              "number the paper states, under the paper's conditions; *difference* is "
+              "against the value named first that has a number.", ""]
+    for scene in SCENES:
+        rep = reports.get(scene)
+        if rep is None:
+            continue
+        lines += [f"## `{scene}`: {PAPERS[scene]}", "",
+                  "| quantity | paper (where) | conditions | project | difference | goal "
+                  "| evidence | case |", "|---|---|---|---|---|---|---|---|"]
+        for r in rep["rows"]:
+            row = next(x for x in ROWS[scene] if x.key == r["key"])
+            value = (_num(r["value"], r["unit"]) if r["value"] is not None else
+                     "not measurable" if r["status"] == "succeeded" else r["status"])
+            diff = f"{100 * r['difference']:+.1f} %" if r["difference"] is not None else "-"
+            verdict = ("-" if r["goal"] is None else
+                       f"{r['goal']}: " + {True: "met", False: "**not met**",
+                                           None: "open"}[r["meets_goal"]])
+            ev = ", ".join(f"{k} {_num(v)}" for k, v in r["evidence"].items()) or "-"
+            lines.append(f"| {r['label']} | {_paper_cell(row)} ({r['where']}) | "
+                         f"{r['conditions']} | {value} | {diff} | {verdict} | {ev} | "
+                         f"`{r['case']}` |")
+        lines += ["", "| case | what | status | unknowns | wall | Newton / step | command |",
+                  "|---|---|---|---|---|---|---|"]
+        for name, c in rep["cases"].items():
+            case = CASES[name]
+            wall = f"{c['wall_time_s']:.0f} s" if c.get("wall_time_s") else "-"
+            nps = _num(c.get("newton_iterations_per_step"))
+            status = c.get("status", "not run")
+            if c.get("error"):
+                err = c["error"]
+                status += f": {err.get('reason', '')} at t = {_num(err.get('time'))} s"
+            lines.append(f"| `{name}` | {case.about} | {status} | {_num(c.get('ndof'))} | "
+                         f"{wall} | {nps} | `{case.command()}` |")
+        lines.append("")
+    return "\n".join(lines) + "\n"
+
+
+def scene_report(scene: str, store: dict) -> dict:
+    cases = {c.name: store.get("cases", {}).get(c.name, {"status": "not run"})
+             for c in CASES.values() if c.scene == scene}
+    rows = [row_report(r, cases.get(r.case) if cases.get(r.case, {}).get("sets") is not None
+                       else None) for r in ROWS[scene]]
+    return {"paper": PAPERS[scene], "cases": cases, "rows": rows}
+
+
+def validate(scenes, names, quick: bool, out: Path, docs: Path | None, threads_n=None,
+             progress: bool = True) -> tuple[dict, bool]:
+    """Run what is not done yet of ``names`` (cases of ``scenes``), write the JSON and the
+    markdown; returns the reports and whether every case run succeeded."""
+    runs = out / "runs"
+    figures = (docs / "figures") if docs is not None else out
+    figures.mkdir(parents=True, exist_ok=True)
+    ok, reports = True, {}
+    for scene in scenes:
+        path = figures / f"validation_{scene}.json"
+        store = _load(path)
+        store.setdefault("cases", {})
+        for case in (c for c in CASES.values() if c.scene == scene and c.name in names):
+            params = case.params(quick)
+            old = store["cases"].get(case.name)
+            if old is not None and old.get("sets") == params:
+                store["cases"][case.name] = refresh_measures(
+                    case, old, runs / old.get("same_run_as", case.name) / "result.h5")
+                continue
+            twin = next((n for n, e in store["cases"].items()
+                         if e.get("sets") == params and n != case.name), None)
+            if twin is not None:  # the same run under another name (e.g. quick versions)
+                twin = store["cases"][twin].get("same_run_as", twin)
+                store["cases"][case.name] = refresh_measures(
+                    case, {**store["cases"][twin], "same_run_as": twin},
+                    runs / twin / "result.h5")
+                continue
+            print(f"{case.name}: {case.command()}" + (" (quick)" if quick else ""),
+                  file=sys.stderr)
+            entry = run_case(case, quick, runs, threads_n, progress)
+            ok = ok and entry["status"] == "succeeded"
+            store["cases"][case.name] = entry
+            path.write_text(json.dumps(_json_safe(scene_report(scene, store)), indent=1))
+        reports[scene] = scene_report(scene, store)
+        path.write_text(json.dumps(_json_safe(reports[scene]), indent=1))
+    target = (docs / "validation.md") if docs is not None else out / "validation.md"
+    everything = {s: reports.get(s) or scene_report(s, _load(figures / f"validation_{s}.json"))
+                  for s in SCENES}
+    target.write_text(markdown(everything, quick))
+    return reports, ok
+
+
+def _json_safe(v):
+    from workbench.result import _clean
+
+    return _clean(v)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m studies.validation", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("scenes", nargs="*", metavar="SCENE",
+                   help=f"papers to validate: {', '.join(SCENES)} (default: all)")
+    p.add_argument("--cases", help="comma-separated case names (default: all of the scenes)")
+    p.add_argument("--quick", action="store_true",
+                   help="coarse versions of every case (a test of the study, not a validation)")
+    p.add_argument("--out", default=None,
+                   help="runs, and with --quick the JSON and markdown (default results/validation"
+                        " or results/validation_quick)")
+    p.add_argument("--docs", default="docs", help="where validation.md and figures/ go")
+    p.add_argument("--threads", type=int, default=None, help="threads per run")
+    p.add_argument("--list", action="store_true", help="print the cases and their commands")
+    args = p.parse_args(argv)
+
+    bad = [s for s in args.scenes if s not in SCENES]
+    if bad:
+        print(f"error: scene {bad[0]!r} is not validated here; one of {', '.join(SCENES)}",
+              file=sys.stderr)
+        return 2
+    scenes = tuple(args.scenes) or SCENES
+    names = [c.name for c in CASES.values() if c.scene in scenes]
+    if args.cases:
+        wanted = [n.strip() for n in args.cases.split(",") if n.strip()]
+        unknown = [n for n in wanted if n not in names]
+        if unknown:
+            print(f"error: --cases: {unknown[0]!r} is not a case of {', '.join(scenes)}; "
+                  f"known: {', '.join(names)}", file=sys.stderr)
+            return 2
+        names = wanted
+    if args.threads is not None and args.threads < 1:
+        print(f"error: --threads: {args.threads} is not a whole number >= 1", file=sys.stderr)
+        return 2
+    if args.list:
+        for n in names:
+            print(f"{n}: {CASES[n].about}\n    {CASES[n].command()}")
+        return 0
+    out = Path(args.out or ("results/validation_quick" if args.quick else "results/validation"))
+    docs = None if args.quick else Path(args.docs)
+    t0 = time.perf_counter()
+    _, ok = validate(scenes, set(names), args.quick, out, docs, args.threads)
+    where = out if args.quick else docs
+    print(f"wall time {time.perf_counter() - t0:.1f} s; report in {where}/", file=sys.stderr)
+    return 0 if ok else 3
+
+
+if __name__ == "__main__":
+    sys.exit(main())

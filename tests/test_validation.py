@@ -1,0 +1,100 @@
+"""studies.validation: every paper's cases, their coarse --quick runs, resume, the report."""
+
+import json
+
+import numpy as np
+import pytest
+
+from studies import validation as v
+from workbench.result import Result
+
+
+def _strict(text: str):
+    def no_constant(name):
+        raise ValueError(f"not JSON: {name}")
+    return json.loads(text, parse_constant=no_constant)
+
+
+def test_every_row_names_a_case_of_its_scene_and_every_case_has_a_row():
+    for scene, rows in v.ROWS.items():
+        for row in rows:
+            assert v.CASES[row.case].scene == scene, row.key
+            assert row.where and row.conditions
+        named = {r.case for r in rows}
+        assert {c.name for c in v.CASES.values() if c.scene == scene} <= named
+
+
+def test_case_commands_are_the_overrides_and_valid_parameters():
+    from models import get_scene
+
+    for case in v.CASES.values():
+        scene = get_scene(case.scene)
+        scene.make_config(case.params())  # the paper's conditions are valid parameters
+        scene.make_config(case.params(quick=True))
+        for k, val in case.sets.items():
+            assert f"--set {k}={v._word(val)}" in case.command()
+
+
+def test_cycle_amplitudes_and_last_cycle_change_on_a_known_series():
+    t = np.linspace(0.0, 3.0, 601)
+    amp = np.where(t < 1, 1.0, np.where(t < 2, 2.0, 2.1))
+    res = Result(scene="robotic_fish", params={"frequency": 1.0},
+                 series={"time": t, "tail_z": amp * np.sin(2 * np.pi * t)})
+    a = v.cycle_amplitudes(res, 1.0)
+    assert a == pytest.approx([1.0, 2.0, 2.1], rel=1e-3)
+    assert v.last_cycle_change()(res, {}) == pytest.approx(0.1 / 2.1, rel=1e-3)
+    # the tail is furthest out a quarter period into the last cycle
+    assert v.peak_phase_time(res, {}) == pytest.approx(0.25, abs=0.01)
+
+
+def test_row_report_difference_and_goal():
+    row = next(r for r in v.FISH_ROWS if r.key == "tail_1hz_sine_3d")
+    rep = v.row_report(row, {"status": "succeeded", "measures": {row.key: 0.030,
+                             f"{row.key}.last_cycle_change": 0.004}})
+    assert rep["value"] == pytest.approx(30.0)
+    assert rep["difference"] == pytest.approx((30.0 - 24.7) / 24.7)
+    assert rep["meets_goal"] is False  # 21 % above the experiment
+    rep = v.row_report(row, {"status": "succeeded", "measures": {row.key: 0.027}})
+    assert rep["meets_goal"] is True
+    assert v.row_report(row, None)["status"] == "not run"
+
+
+def test_bad_arguments_exit_2_naming_them(capsys):
+    assert v.main(["octopus"]) == 2
+    assert "octopus" in capsys.readouterr().err
+    assert v.main(["pneunet", "--cases", "fish_1hz_sine_3d"]) == 2
+    assert "--cases" in capsys.readouterr().err
+    assert v.main(["--threads", "0", "--list"]) == 2
+
+
+def test_quick_runs_every_case_writes_the_report_and_resumes(tmp_path, monkeypatch):
+    rc = v.main(["--quick", "--out", str(tmp_path), "--threads", "1"])
+    assert rc in (0, 3)
+    md = (tmp_path / "validation.md").read_text()
+    assert "they validate nothing" in md
+    for scene, rows in v.ROWS.items():
+        report = _strict((tmp_path / f"validation_{scene}.json").read_text())
+        assert [r["key"] for r in report["rows"]] == [r.key for r in rows]
+        for name, entry in report["cases"].items():
+            assert entry["status"] in ("succeeded", "failed"), name
+            if entry["status"] == "failed":  # a typed failure with where it happened
+                assert entry["error"]["reason"] and entry["error"]["time"] is not None
+            else:
+                assert entry["ndof"] > 0 and entry["wall_time_s"] > 0
+        for row in rows:
+            assert f"| {row.label} |" in md
+            assert f"`{row.case}`" in md
+    fish = _strict((tmp_path / "validation_robotic_fish.json").read_text())
+    assert fish["cases"]["fish_1hz_sine_2d"]["same_run_as"] == "fish_1hz_sine_3d"
+    assert fish["rows"][0]["value"] is not None  # the coarse sine run gives an amplitude
+    pneunet = _strict((tmp_path / "validation_pneunet.json").read_text())
+    assert pneunet["cases"]["pneunet_gravity_3d"]["status"] == "succeeded"
+    assert pneunet["rows"][1]["value"] < 0  # the tip sags
+
+    def no_rerun(*args, **kwargs):
+        raise AssertionError("a stored case was run again")
+
+    monkeypatch.setattr(v, "run_case", no_rerun)
+    assert v.main(["--quick", "--out", str(tmp_path)]) == 0
+    again = _strict((tmp_path / "validation_robotic_fish.json").read_text())
+    assert again["rows"] == fish["rows"]
