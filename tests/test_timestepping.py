@@ -293,3 +293,56 @@ def test_the_step_tolerance_refers_to_the_start_or_to_the_last_level(reference):
     else:
         assert stats.residuals[-2] > rtol * start >= stats.residuals[-1]
         assert problem.step_reference is None
+
+
+def _smooth_beam():
+    """The beam under gravity switched on smoothly, (1 - cos) / 2 over 0.2 s."""
+    import math
+
+    from ngsolve import CF, IfPos, cos
+
+    r = Rectangle(1.0, 0.1).Face()
+    r.edges.Min(X).name = "clamp"
+    mesh = Mesh(OCCGeometry(r, dim=2).GenerateMesh(maxh=0.05))
+    mesh.Curve(2)
+
+    def gravity(t):
+        return CF((0.0, -40.0 * IfPos(t - 0.2, 1.0, 0.5 * (1 - cos(math.pi * t / 0.2)))))
+
+    solid = SolidModel({"default": NeoHooke.from_young(1e4, 0.3, rho=1.0)},
+                       body_force=gravity)
+    bcs = BoundaryConditions(displacement_dirichlet="clamp", velocity_dirichlet="clamp")
+    return MonolithicProblem(mesh, order=2, solid=solid, bcs=bcs,
+                             newton=NewtonSettings(max_iterations=25))
+
+
+def test_extrapolation_weights_reproduce_a_quadratic():
+    from workbench.timestepping import extrapolation_weights
+
+    times, t_new = [0.0, 0.1, 0.3], 0.5  # uneven steps, as after a change of sub-step
+    w = extrapolation_weights(times, t_new)
+    assert sum(w) == pytest.approx(1.0)
+    assert sum(wi * (1 + 2 * t - 3 * t**2) for wi, t in zip(w, times)) == pytest.approx(
+        1 + 2 * t_new - 3 * t_new**2)
+
+
+def test_error_control_converges_with_the_tolerance_and_records_on_the_grid():
+    def tip(loop, problem, rows=None):
+        loop.run(problem, lambda s, t: rows.append(t) if rows is not None else None)
+        return problem.component("d")(problem.mesh(1.0, 0.05))[1]
+
+    ref = tip(TimeLoop(dt=0.000625, t_end=0.4), _smooth_beam())
+    errors, work = [], []
+    for tol in (1e-2, 1e-3, 1e-4):
+        rows = []
+        loop = TimeLoop(dt=0.04, t_end=0.4, max_halvings=6, tolerance=tol)
+        errors.append(abs(tip(loop, _smooth_beam(), rows) - ref) / abs(ref))
+        work.append(loop.log.substeps)
+        assert rows == pytest.approx([0.04 * k for k in range(1, 11)])  # the grid of dt
+        assert loop.log.error_estimate_max > 0
+    assert errors[0] > errors[1] > errors[2]
+    assert errors[2] < 5e-3
+    assert work[0] < work[1] < work[2]  # the tighter tolerance takes shorter steps
+    # the same run without the tolerance: 0.04 s steps throughout, ten times the error
+    fixed = abs(tip(TimeLoop(dt=0.04, t_end=0.4), _smooth_beam()) - ref) / abs(ref)
+    assert fixed > 10 * errors[2]

@@ -395,6 +395,12 @@ class MonolithicProblem:
         """Number of unknowns (all dofs of the product space)."""
         return self.X.ndof
 
+    def field_norms(self, vec, names=("v", "p", "d")) -> dict[str, float]:
+        """Euclidean norms of the coefficient blocks ``names`` of a state vector (those of
+        the fields the run has)."""
+        return {name: vec[self.X.Range(self.fields.index(name))].Norm()
+                for name in names if name in self.fields}
+
     def component(self, name: str, old: bool = False):
         """GridFunction component ``"v"``, ``"p"`` or ``"d"``; None if the run lacks it."""
         if name not in self.fields:

@@ -215,7 +215,8 @@ def finish_run(rec: Recorder, config, record: Callable[[int, float], None],
 
     ``config`` provides ``steady``, and for unsteady runs ``time_step``,
     ``t_end``, ``time_scheme``, ``theta_shift`` and optionally
-    ``max_halvings`` (:class:`~workbench.timestepping.TimeLoop`).  ``record(step, t)`` is
+    ``max_halvings`` and ``time_tolerance`` (:class:`~workbench.timestepping.TimeLoop`'s
+    ``tolerance``).  ``record(step, t)`` is
     called for the initial state (unsteady runs) and after every step;
     ``quantities(series)`` turns the series into the headline scalars.
     ``initial(log)`` (unsteady runs) computes the initial state before it is
@@ -264,7 +265,8 @@ def finish_run(rec: Recorder, config, record: Callable[[int, float], None],
         else:
             loop = TimeLoop(dt=config.time_step, t_end=config.t_end,
                             scheme=config.time_scheme, shift=config.theta_shift, log=log,
-                            max_halvings=getattr(config, "max_halvings", 0))
+                            max_halvings=getattr(config, "max_halvings", 0),
+                            tolerance=getattr(config, "time_tolerance", 0.0))
             first_step = 1
             if ck is not None and ck.resume is not None:
                 first_step, meta["resumed"] = ck.restore(loop)

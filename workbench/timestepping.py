@@ -39,6 +39,9 @@ class SolveLog:
     newton_restarts: int = 0  # solves restarted with fresh Jacobians (Newton.solve)
     failed_iterations: int = 0  # Newton iterations of solves that failed (then retried)
     remeshes: int = 0  # new meshes a run went on with (TimeLoop.run's remesh)
+    rejected_steps: int = 0  # converged (sub-)steps whose error estimate exceeded the tolerance
+    tolerance_exceeded: int = 0  # accepted at the shortest sub-step with the estimate above it
+    error_estimate_max: float = 0.0  # largest local error estimate of an accepted (sub-)step
 
     def add(self, stats) -> None:
         self.newton_iterations += stats.iterations
@@ -59,7 +62,10 @@ class SolveLog:
                 "det_F_min": self.det_F_min, "load_splits": self.load_splits,
                 "substeps": self.substeps, "failed_steps": self.failed_steps,
                 "newton_restarts": self.newton_restarts,
-                "failed_iterations": self.failed_iterations, "remeshes": self.remeshes}
+                "failed_iterations": self.failed_iterations, "remeshes": self.remeshes,
+                "rejected_steps": self.rejected_steps,
+                "tolerance_exceeded": self.tolerance_exceeded,
+                "error_estimate_max": self.error_estimate_max}
 
 
 #: Newton iterations within which a load increment counts as easy (``solve_steady(grow=True)``).
@@ -158,6 +164,21 @@ class TimeLoop:
         failed attempt per converged sub-step).  Quantities are recorded at
         the full steps only; ``log.substeps`` counts the sub-steps shorter
         than dt, ``log.failed_steps`` the attempts that diverged.
+    tolerance:
+        Local error control (0: off).  After every converged (sub-)step the
+        local error of the velocity and the displacement is estimated from
+        the difference between the step's solution and the extrapolation of
+        the last accepted states (:func:`local_error`); a step whose
+        estimate exceeds ``tolerance`` is taken again at half its length
+        (down to dt / 2**max_halvings, where it is accepted and counted in
+        ``log.tolerance_exceeded``), and the sub-step doubles again after
+        :data:`GROW_AFTER` steps in a row whose estimate is below
+        ``tolerance`` / 2**(p+1) / :data:`GROW_SAFETY` (p the scheme's
+        order).  ``dt`` is the longest step and the recording interval; the
+        sub-steps are powers of two shorter, so the drive's events on the
+        grid of ``dt`` are met exactly and the Jacobian is refreshed only
+        when the sub-step changes.  A run starts at the shortest sub-step
+        (its first steps have no history to estimate from).
     """
 
     dt: float
@@ -166,6 +187,7 @@ class TimeLoop:
     shift: float = 1.0
     log: SolveLog = field(default_factory=SolveLog)
     max_halvings: int = 0
+    tolerance: float = 0.0
     # step control state: sub-step level (length dt / 2**level), converged sub-steps in
     # a row at it, how many are asked for before growing, whether it grew to this level
     # and has not yet converged GROW_AFTER sub-steps at it
@@ -180,6 +202,11 @@ class TimeLoop:
     # the step being taken: its start time and the part done, in shortest sub-steps
     _start: float = field(default=0.0, init=False, repr=False)
     _done: int = field(default=0, init=False, repr=False)
+    # error control: accepted states (time, vector) before the current one, the largest
+    # norms of the fields so far, accepted sub-steps in a row with a small estimate
+    _history: list = field(default_factory=list, init=False, repr=False)
+    _scale: dict = field(default_factory=dict, init=False, repr=False)
+    _small: int = field(default=0, init=False, repr=False)
 
     def n_steps(self, t_start: float = 0.0) -> int:
         """Steps from ``t_start`` to ``t_end`` (at least one)."""
@@ -232,9 +259,12 @@ class TimeLoop:
         """
         t = problem.time.Get()
         recent: list[tuple[float, tuple[float, ...]]] = []  # det F min of the last steps
+        self._history, self._small = [], 0  # a resumed run extrapolates from its own steps
         if first_step == 1:
             self._level, self._streak, self._grow_after, self._grown = 0, 0, GROW_AFTER, False
             self._done = 0
+            if self.tolerance > 0:  # no estimate before there is a history: start short
+                self._level = self.max_halvings
         elif self._done:  # resumed inside a step
             t = self._start
         n = self.last_step(t, first_step)
@@ -263,18 +293,26 @@ class TimeLoop:
                     raise
                 if new is not None:
                     problem, recent = new, []
+                    self._history = []  # states of the old mesh
                     self.log.remeshes += 1
         return problem
 
     def _advance(self, problem, t: float, dt: float, step: int, check=None) -> None:
-        """One full step from t to t + dt in sub-steps of dt / 2**level (see ``max_halvings``)."""
+        """One full step from t to t + dt in sub-steps of dt / 2**level (see ``max_halvings``
+        and ``tolerance``)."""
         finest = 2**self.max_halvings  # positions in units of the shortest sub-step
         done, self._start = self._done, t  # done > 0: resumed inside the step
+        order = scheme_order(self.scheme)
         while done < finest:
             level = self._level
             size = finest >> level
             saved = problem.save_state() if level < self.max_halvings else None
             h = dt * size / finest
+            t0 = t + dt * done / finest
+            start = None
+            if self.tolerance > 0:
+                start = problem.gfu.vec.CreateVector()
+                start.data = problem.gfu.vec
             try:
                 problem.begin_step(t + dt * (done + size) / finest, h,
                                    theta_for(self.scheme, h, self.shift))
@@ -291,8 +329,23 @@ class TimeLoop:
                 problem.restore_state(saved)
                 if self._grown:  # the longer sub-step failed again: wait longer next time
                     self._grow_after = min(2 * self._grow_after, GROW_AFTER_MAX)
-                self._level, self._streak, self._grown = level + 1, 0, False
+                self._level, self._streak, self._grown, self._small = level + 1, 0, False, 0
                 continue
+            if start is not None:
+                est = self._estimate(problem, order, t0, start, t0 + h)
+                if est is not None and est > self.tolerance:
+                    if saved is not None:  # too large: the step again at half its length
+                        self.log.rejected_steps += 1
+                        problem.restore_state(saved)
+                        self._level, self._streak, self._small = level + 1, 0, 0
+                        self._grown = False
+                        continue
+                    self.log.tolerance_exceeded += 1
+                self._accept(problem, t0, start)
+                if est is not None:
+                    self.log.error_estimate_max = max(self.log.error_estimate_max, est)
+                small = est is None or est < self.tolerance / (2 ** (order + 1) * GROW_SAFETY)
+                self._small = self._small + 1 if small else 0
             done += size
             if level > 0:
                 self.log.substeps += 1
@@ -301,17 +354,85 @@ class TimeLoop:
             self._streak += 1
             if self._grown and self._streak >= GROW_AFTER:  # the longer sub-step holds
                 self._grow_after, self._grown = GROW_AFTER, False
-            if level > 0 and self._streak >= self._grow_after and done % (2 * size) == 0:
-                self._level, self._streak, self._grown = level - 1, 0, True
+            calm = start is None or self._small >= GROW_AFTER
+            if (level > 0 and self._streak >= self._grow_after and calm
+                    and done % (2 * size) == 0):
+                self._level, self._streak, self._grown, self._small = level - 1, 0, True, 0
             self._done = done % finest
             if self._done and self.on_substep is not None:
                 self.on_substep(step, t + dt * done / finest)
+
+    def _estimate(self, problem, order: int, t0: float, start, t1: float) -> float | None:
+        """The local error estimate of the step from (t0, start) to t1 (None before there
+        are enough accepted states to extrapolate from)."""
+        if len(self._history) < order:
+            return None
+        times = [tk for tk, _ in self._history[-order:]] + [t0]
+        states = [xk for _, xk in self._history[-order:]] + [start]
+        return local_error(problem, times, states, t1, order, self._scale)
+
+    def _accept(self, problem, t0: float, start) -> None:
+        """Keep the accepted step's start in the history, and the fields' largest norms."""
+        self._history = (self._history + [(t0, start)])[-2:]
+        for name, norm in problem.field_norms(problem.gfu.vec, ERROR_FIELDS).items():
+            self._scale[name] = max(self._scale.get(name, 0.0), norm)
+
+
+def scheme_order(scheme: str) -> int:
+    """Order of accuracy of a time scheme (the shifted Crank-Nicolson scheme counts as 2)."""
+    return 1 if scheme == "implicit_euler" else 2
+
+
+#: Error constants C of the estimate C |x - x_pred| at constant steps: implicit Euler's
+#: local error x'' h^2 / 2 against the linear extrapolation's x'' h^2 gives 1/3, the
+#: trapezoidal rule's x''' h^3 / 12 against the quadratic extrapolation's x''' h^3 1/13.
+ERROR_CONSTANT = {1: 1.0 / 3.0, 2: 1.0 / 13.0}
+#: Fields the local error is measured on.
+ERROR_FIELDS = ("v", "d")
+
+
+def extrapolation_weights(times, t_new: float) -> list[float]:
+    """Lagrange weights of the polynomial through ``times``, evaluated at ``t_new``."""
+    w = []
+    for j, tj in enumerate(times):
+        c = 1.0
+        for k, tk in enumerate(times):
+            if k != j:
+                c *= (t_new - tk) / (tj - tk)
+        w.append(c)
+    return w
+
+
+def local_error(problem, times, states, t_new: float, order: int,
+                scale: dict[str, float] | None = None) -> float:
+    """Estimated local error of the step just solved (``problem.gfu`` at ``t_new``).
+
+    The predictor extrapolates the accepted ``states`` at ``times`` (order + 1
+    of them, the last the step's start) to ``t_new``; the estimate is
+    ``ERROR_CONSTANT[order]`` times the difference between the solution and
+    the predictor, per field (velocity, displacement) in the Euclidean norm
+    of its coefficients relative to the largest norm the field has had in the
+    run (``scale``, or its norm now where larger); the largest over the fields.
+    """
+    diff = problem.gfu.vec.CreateVector()
+    diff.data = problem.gfu.vec
+    for w, x in zip(extrapolation_weights(times, t_new), states):
+        diff.data -= w * x
+    now = problem.field_norms(problem.gfu.vec, ERROR_FIELDS)
+    out = 0.0
+    for name, norm in problem.field_norms(diff, ERROR_FIELDS).items():
+        ref = max((scale or {}).get(name, 0.0), now[name])
+        if ref > 0.0:
+            out = max(out, ERROR_CONSTANT[order] * norm / ref)
+    return out
 
 
 #: Sub-steps in a row that converge before :class:`TimeLoop` tries one twice as long.
 GROW_AFTER = 2
 #: The most converged sub-steps asked for after repeated failures of the longer one.
 GROW_AFTER_MAX = 16
+#: Margin below tolerance / 2**(p+1) (the estimate of the doubled step) before it grows.
+GROW_SAFETY = 2.0
 
 
 #: Steps over which a falling det F of the mesh map is reported with a Newton failure.
