@@ -116,7 +116,7 @@ import numpy as np
 from workbench.errors import InputError
 from workbench.extension import EXTENSIONS
 from workbench.newton import STEP_REFERENCES
-from workbench.params import as_dict, make_config, param, secant_pairs_param
+from workbench.params import as_dict, make_config, param, secant_pairs_param, time_tolerance_param
 from workbench.scene import Scene
 
 SEGMENTS = 6
@@ -150,6 +150,7 @@ class Config:
                               "halves, down to 1/2^max_halvings of the step; the shorter "
                               "step is kept until it converges twice in a row", min=0,
                               max=12)
+    time_tolerance: float = time_tolerance_param()
     ramp_cycles: float = param(0.5, "", "cycles over which the inflow and the muscle forces "
                                "are ramped in, (1 - cos) / 2; 0 switches them on at once",
                                min=0.0, max=20.0)

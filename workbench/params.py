@@ -115,6 +115,12 @@ def secant_pairs_param(default: int = 0) -> Any:
                  "iterations", min=0, max=50)
 
 
+def time_tolerance_param(default: float = 0.0) -> Any:
+    """The scenes' ``time_tolerance`` parameter (``TimeLoop.tolerance``)."""
+    return param(default, "", "local error tolerance of a time step, relative (TimeLoop); "
+                 "0: fixed steps", min=0.0, max=0.1)
+
+
 def specs(config_cls: type) -> list[ParamSpec]:
     """The :class:`ParamSpec` of every parameter of a config dataclass."""
     hints = get_type_hints(config_cls)
