@@ -90,7 +90,10 @@ times ``body_height``) and ``mean_axial_force_per_depth`` (N/m),
 displacement over the last ``average_cycles``), ``wavelength_ratio`` and
 ``wavelength_ratio_with_tail`` (the travelling wave's wavelength over the
 body length A1 ... A7, resp. over body plus tail, from the markers' phases
-of the modal reconstruction, :func:`wave_quantities`), ``youngs_modulus``
+of the modal reconstruction on the midline's velocity, :func:`wave_quantities`),
+``wavelength_ratio_fluid`` and ``wavelength_ratio_fluid_with_tail`` (the same on
+the fluid's lateral velocity field at fixed places, as the paper decomposes it,
+Sec. 2.5), ``youngs_modulus``
 (Pa, calibrated or given), ``swim_speed_change``, ``swim_speed_spread``
 (m/s, self-propelled; None when imposed or fewer than two cycles are left
 after the discarded ones).
@@ -99,8 +102,10 @@ Series: ``time``, ``y_A1`` ... ``y_A7``, ``y_tail`` (lateral displacement of
 the markers, m), ``x_tail``, ``axial_force`` (N per metre depth, +x),
 ``lateral_force``, ``swim_speed``, ``det_F_min`` (the smallest det F of
 the fluid's mesh map: how close the mesh is to folding), ``act_L1`` ...
-``act_R6`` (the activations), and ``vlat_00`` ... (lateral velocity at the midline sample
-points :func:`midline_points`, the snapshots of the modal decomposition).
+``act_R6`` (the activations), ``vlat_00`` ... (lateral velocity at the midline sample
+points :func:`midline_points`, the snapshots of the modal decomposition) and
+``vfld_0000`` ... (the fluid's lateral velocity at the fixed grid points
+:func:`field_points`, NaN where the robot is).
 :func:`markers_at` resamples the markers at ``sample_rate`` (200 Hz, the
 motion capture's rate).
 """
@@ -205,6 +210,8 @@ class Config:
                          min=1e-3, max=0.2)
     sample_rate: float = param(200.0, "Hz", "marker sampling rate of the decomposition "
                                "(the motion capture's)", min=1.0, max=1e5)
+    field_spacing: float = param(0.01, "m", "grid of the fluid's lateral velocity snapshots "
+                                 "(the paper's decomposition); 0: none", min=0.0, max=0.1)
     time_scheme: str = param("shifted_crank_nicolson", "", "time discretisation",
                              choices=("implicit_euler", "crank_nicolson",
                                       "shifted_crank_nicolson"))
@@ -695,41 +702,74 @@ def headline(c: Config) -> tuple[str, ...]:
 MARKERS = tuple(f"A{i}" for i in range(1, SEGMENTS + 2)) + ("tail",)
 
 
-def markers_at(series: dict, c: Config, t_from: float = 0.0):
-    """(times, Y, V): the markers' lateral displacements Y (markers x samples) and the midline
-    lateral velocities V (points x samples) resampled at ``c.sample_rate`` from ``t_from``."""
+def markers_at(series: dict, c: Config, t_from: float = 0.0, snapshots: str = "vlat_"):
+    """(times, Y, V): the markers' lateral displacements Y (markers x samples) and the
+    snapshots V (points x samples: ``vlat_`` the midline's lateral velocity, ``vfld_`` the
+    fluid's on the grid of :func:`field_points`) resampled at ``c.sample_rate`` from
+    ``t_from``."""
     t = np.asarray(series["time"])
     ts = np.arange(t_from, t[-1] + 1e-12, 1.0 / c.sample_rate)
     Y = np.array([np.interp(ts, t, series[f"y_{m}"]) for m in MARKERS])
-    keys = sorted(k for k in series if k.startswith("vlat_"))
-    V = np.array([np.interp(ts, t, series[k]) for k in keys])
+    keys = sorted(k for k in series if k.startswith(snapshots))
+    V = np.array([np.interp(ts, t, series[k]) for k in keys]).reshape(len(keys), len(ts))
     return ts, Y, V
+
+
+def field_points(c: Config) -> np.ndarray:
+    """The grid of the fluid snapshots: cell centres of a ``field_spacing`` grid over the
+    channel (spatial points, fixed while the robot moves through them)."""
+    h = c.field_spacing
+    if h <= 0 or not c.fluid:
+        return np.zeros((0, 2))
+    nx, ny = max(1, int(round(c.tank_length / h))), max(1, int(round(c.tank_width / h)))
+    xs = (np.arange(nx) + 0.5) * c.tank_length / nx
+    ys = -0.5 * c.tank_width + (np.arange(ny) + 0.5) * c.tank_width / ny
+    X, Y = np.meshgrid(xs, ys, indexing="ij")
+    return np.column_stack([X.ravel(), Y.ravel()])
+
+
+def fill_solid(V: np.ndarray) -> np.ndarray:
+    """Snapshots with the points inside the robot (NaN) set below the smallest fluid value,
+    as the paper fills them (Sec. 2.5): min - 1 % of the range."""
+    if not np.isnan(V).any():
+        return V
+    finite = V[np.isfinite(V)]
+    if finite.size == 0:
+        return np.zeros_like(V)
+    low = finite.min() - 0.01 * max(float(np.ptp(finite)), 1e-12)
+    return np.where(np.isfinite(V), V, low)
 
 
 def wave_quantities(series: dict, c: Config, wave_modes=(2, 3)) -> dict[str, float]:
     """The travelling wave's wavelength ratios, from the modal decomposition.
 
-    Snapshots of the midline's lateral velocity (after ``discard_cycles``,
-    clipped to ``cycles - 1``) give the temporal modes; the markers are
-    projected on them and reconstructed from ``wave_modes`` (1-based, the
-    paper's 2-3); the phase of each reconstructed marker at the activation
-    frequency, fitted linearly along the body, gives the wavelength.
+    Snapshots after ``discard_cycles`` (clipped to ``cycles - 1``) give the
+    temporal modes; the markers are projected on them and reconstructed from
+    ``wave_modes`` (1-based, the paper's 2-3); the phase of each reconstructed
+    marker at the activation frequency, fitted linearly along the body, gives
+    the wavelength.  ``wavelength_ratio`` takes the midline's lateral velocity
+    as the snapshots, ``wavelength_ratio_fluid`` the fluid's lateral velocity
+    on the fixed grid of :func:`field_points` with the robot's points filled
+    as in the paper (Sec. 2.5, :func:`fill_solid`).
     """
     from workbench.modes import decompose, travelling_wavelength
 
-    ts, Y, V = markers_at(series, c, c.discarded_cycles * c.period)
-    if Y.shape[1] < 8 or V.shape[0] < 2 or (ts[-1] - ts[0]) * c.frequency < 1.0 - 1e-9:
-        # less than one full cycle after the discarded ones: no phase to fit
-        return {"wavelength_ratio": None, "wavelength_ratio_with_tail": None}
-    dec = decompose(V)
-    Yw = dec.reconstruct_markers(Y, wave_modes)
     pos = np.array([marker_points(c)[m][0] for m in MARKERS])
     pos = pos - pos[0]
-    body = travelling_wavelength(pos[:-1], Yw[:-1], ts, c.frequency)
-    whole = travelling_wavelength(pos, Yw, ts, c.frequency)
-    out = {"wavelength_ratio": body / c.body_length,
-           "wavelength_ratio_with_tail": whole / (c.body_length + c.tail_length)}
-    return {k: (v if math.isfinite(v) else None) for k, v in out.items()}
+    out = {}
+    for suffix, prefix in (("", "vlat_"), ("_fluid", "vfld_")):
+        keys = (f"wavelength_ratio{suffix}", f"wavelength_ratio{suffix}_with_tail")
+        ts, Y, V = markers_at(series, c, c.discarded_cycles * c.period, prefix)
+        if Y.shape[1] < 8 or V.shape[0] < 2 or (ts[-1] - ts[0]) * c.frequency < 1.0 - 1e-9:
+            # less than one full cycle after the discarded ones: no phase to fit
+            out.update(dict.fromkeys(keys))
+            continue
+        Yw = decompose(fill_solid(V)).reconstruct_markers(Y, wave_modes)
+        body = travelling_wavelength(pos[:-1], Yw[:-1], ts, c.frequency)
+        whole = travelling_wavelength(pos, Yw, ts, c.frequency)
+        out[keys[0]] = body / c.body_length
+        out[keys[1]] = whole / (c.body_length + c.tail_length)
+    return {k: (v if v is not None and math.isfinite(v) else None) for k, v in out.items()}
 
 
 def run(config: Config, progress=None, out_dir=None):
@@ -741,6 +781,7 @@ def run(config: Config, progress=None, out_dir=None):
     from ngsolve import Parameter
 
     from workbench import remesh as rm
+    from workbench.quantities import SpatialPoints
     from workbench.remesh import MaterialPoints
     from workbench.runner import Recorder, finish_run
 
@@ -752,6 +793,8 @@ def run(config: Config, progress=None, out_dir=None):
                    vtk=c.vtk, vtk_every=c.vtk_every)
     markers = MaterialPoints(mesh, [marker_points(c)[m] for m in MARKERS])
     midline = MaterialPoints(mesh, [(float(xm), 0.0) for xm in midline_points(c)])
+    grid = field_points(c)
+    field = SpatialPoints(mesh, grid) if len(grid) else None
     # the robot's stress-free state on a remeshed mesh; the step of the last remeshing
     state = {"F_ref": None, "meshed_at": 0}
     n_cycle = c.steps_per_cycle
@@ -774,6 +817,9 @@ def run(config: Config, progress=None, out_dir=None):
         vy = midline.values(v)[:, 1] if v is not None else np.zeros(len(midline.Y))
         for j, vj in enumerate(vy):
             row[f"vlat_{j:02d}"] = vj
+        if field is not None:
+            for j, vj in enumerate(field.values(d, v)[:, 1]):
+                row[f"vfld_{j:04d}"] = vj
         rec.add(step, row)
         follow_speed(step)
 
@@ -807,6 +853,8 @@ def run(config: Config, progress=None, out_dir=None):
         transfer.carry_over(problem, new)
         markers.move(d, new_mesh)
         midline.move(d, new_mesh)
+        if field is not None:
+            field.bind(new_mesh)
         state["F_ref"] = F_ref
         return new
 

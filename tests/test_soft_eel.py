@@ -131,6 +131,53 @@ def test_a_wave_travelling_backwards_has_a_negative_wavelength():
     assert travelling_wavelength(s, y, t, 1.0) == pytest.approx(-0.5, rel=1e-6)
 
 
+def test_spatial_points_find_the_material_point_now_at_a_place():
+    from netgen.occ import Glue, OCCGeometry, Rectangle
+    from ngsolve import CF, H1, GridFunction, Mesh, VectorH1, x, y
+
+    from workbench.quantities import SpatialPoints
+
+    inner = Rectangle(0.2, 0.2).Face().Move((0.4, 0.4, 0.0))
+    inner.faces.name = "body"
+    outer = Rectangle(1.0, 1.0).Face() - inner
+    outer.faces.name = "fluid"
+    mesh = Mesh(OCCGeometry(Glue([outer, inner]), dim=2).GenerateMesh(maxh=0.1))
+    assert set(mesh.GetMaterials()) == {"fluid", "body"}
+    d = GridFunction(VectorH1(mesh, order=2))
+    d.Set(CF((0.1 * x * y, 0.05 * x * (1 - x))))
+    X = GridFunction(H1(mesh, order=2))
+    X.Set(x)  # the reference coordinate, carried by the material
+    pts = [(0.3, 0.2), (0.9, 0.7), (0.52, 0.52)]
+    vals = SpatialPoints(mesh, pts).values(d, X)[:, 0]
+    for (px, py), xr in zip(pts[:2], vals[:2]):  # X + d(X) is the spatial point
+        yr = py - 0.05 * xr * (1 - xr)
+        assert xr + 0.1 * xr * yr == pytest.approx(px, abs=1e-7)
+    assert math.isnan(vals[2])  # the body's material point is no fluid value
+
+
+def test_the_fluid_field_snapshots_give_the_markers_wavelength():
+    c = make_config(se.Config, {"cycles": 3, "discard_cycles": 1, "tank_length": 0.8,
+                                "head_distance": 0.1, "field_spacing": 0.05})
+    lam, f = 0.3, c.frequency
+    t = np.arange(0, c.cycles / f, 1 / 100)
+    series = {"time": t}
+    for m, (xm, _) in se.marker_points(c).items():
+        series[f"y_{m}"] = 0.02 * np.sin(2 * np.pi * (f * t - (xm - 0.1) / lam))
+    pts = se.field_points(c)
+    assert len(pts) == 16 * 4 and (np.abs(pts[:, 1]) < c.tank_width / 2).all()
+    for j, (px, py) in enumerate(pts):  # the flow's lateral velocity travels with the body
+        g = np.exp(-abs(py) / 0.05)  # over a larger standing motion at twice the frequency
+        v = g * (np.cos(2 * np.pi * (f * t - (px - 0.1) / lam)) + 3 * np.cos(4 * np.pi * f * t))
+        if j in (20, 40):
+            v[(t * f) % 1 < 0.3] = np.nan  # the robot passes through these points
+        series[f"vfld_{j:04d}"] = v
+    q = se.wave_quantities(series, c)
+    assert q["wavelength_ratio_fluid"] == pytest.approx(lam / c.body_length, rel=0.03)
+    assert q["wavelength_ratio"] is None  # no midline snapshots in this series
+    filled = se.fill_solid(np.array([[1.0, np.nan], [-2.0, 0.5]]))
+    assert filled[0, 1] < -2.0  # below the smallest fluid value, as the paper fills it
+
+
 # ------------------------------------------------------------ shallow channel
 def _decay(scheme: str, dt: float, t_end: float, depth: float, nu: float = 1e-6):
     from netgen.geom2d import unit_square

@@ -22,6 +22,59 @@ class PointEvaluator:
         return np.atleast_1d(np.asarray(cf(self._mip), dtype=float)).ravel()
 
 
+class SpatialPoints:
+    """Evaluate fields at fixed points of the *current* (spatial) configuration.
+
+    An ALE field lives on the reference mesh; the material point X now at
+    the spatial point x solves X + d(X) = x, found by the fixed-point
+    iteration X <- x - d(X) from X = x (it converges where |grad d| < 1,
+    i.e. wherever the mesh map is invertible with room to spare).  Points
+    whose X lies outside the material ``fluid`` are reported as not in the
+    fluid, as a field exported in the spatial frame has no fluid value there.
+    """
+
+    ITERATIONS = 30
+
+    def __init__(self, mesh, points, fluid: str = "fluid", tol: float = 1e-9):
+        self.x = np.asarray(points, dtype=float).reshape(-1, 2)
+        self.tol, self.fluid = tol, fluid
+        self.bind(mesh)
+
+    def bind(self, mesh) -> None:
+        """Sample on ``mesh`` from now on (e.g. a remeshed one)."""
+        from ngsolve import VOL
+
+        self.mesh = mesh
+        self._in_fluid = np.array([el.mat == self.fluid for el in mesh.Elements(VOL)])
+
+    def locate(self, d):
+        """Mesh points of the reference positions of the sample points, and a mask of those
+        not in the fluid (or outside the mesh)."""
+        X = self.x.copy()
+        for _ in range(self.ITERATIONS):
+            mp = self.mesh(X[:, 0], X[:, 1])
+            inside = mp["nr"] >= 0
+            disp = np.zeros_like(X)
+            disp[inside] = np.asarray(d(mp[inside])).reshape(-1, 2)
+            new = self.x - disp
+            step = np.max(np.abs(new - X)) if len(X) else 0.0
+            X = new
+            if step < self.tol:
+                break
+        mp = self.mesh(X[:, 0], X[:, 1])
+        out = (mp["nr"] < 0) | ~self._in_fluid[np.maximum(mp["nr"], 0)]
+        return mp, out
+
+    def values(self, d, cf) -> np.ndarray:
+        """``cf`` at the sample points (rows; NaN where not in the fluid)."""
+        mp, out = self.locate(d)
+        keep = ~out
+        vals = np.full((len(self.x), cf.dim), np.nan)
+        if keep.any():
+            vals[keep] = np.asarray(cf(mp[keep])).reshape(-1, cf.dim)
+        return vals
+
+
 def _extrema(t: np.ndarray, f: np.ndarray, kind: str) -> tuple[np.ndarray, np.ndarray]:
     """Times and values of the strict local maxima (or minima), refined by a parabola."""
     g = f if kind == "max" else -f
