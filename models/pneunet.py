@@ -37,9 +37,17 @@ Variants (``variant``):
   cylinder.
 
 Fixed: the first chamber's left and top faces (the left face over the whole
-height, base included).  The inlet is the upper end of the tube through the
-first chamber's top wall; the pressure P(t) = peak_pressure min(t /
-ramp_time, 1) is prescribed there (the air flows in freely).
+height, base included).  ``clamp`` selects other readings of the paper's
+"fixed at the left and top faces of the first chamber" (Sec. 2.5; Appendix
+A: "the side and top walls of the first chamber"): ``left_top`` (the
+default, as above), ``chamber_left_top`` (the left face above the base only,
+the chamber layer split from the base at y = 4 mm, and the top face),
+``left`` and ``chamber_left`` (the same without the top face), and
+``chamber_sides_top`` (the first chamber's left and right walls above the
+base, and its top face).  chamber2d keeps its own clamp.  The
+inlet is the upper end of the tube through the first chamber's top wall;
+the pressure P(t) = peak_pressure min(t / ramp_time, 1) is prescribed there
+(the air flows in freely).
 
 Models (``model``):
 
@@ -115,10 +123,13 @@ own weight (measured with three chambers: the walls touch during the
 gravity step) and bulges at a few hundred pascal.
 
 Quantities (at the peak pressure, t = ramp_time): ``tip_dx``, ``tip_dy``
-(m, tip displacement), ``tip_dy_gravity`` (m, after the static gravity
-step), ``dP_ave_max``, ``dP_first_max``, ``dP_last_max`` (Pa, largest
-values over the run of P_inlet minus the mean air pressure on all walls /
-the first chamber's walls / the last chamber's walls; 0 in the FEM baseline
+(m, tip displacement), ``tip_dx_gravity``, ``tip_dy_gravity`` (m, after the
+static gravity step), ``tip_top_dx_gravity``, ``tip_top_dy_gravity`` (m, the
+same for the other reading of the right-most tip, the top corner of the last
+chamber's free end, mid-depth in 3D; section2d and full3d), ``dP_ave_max``,
+``dP_first_max``, ``dP_last_max`` (Pa, largest values over the run of
+P_inlet minus the mean air pressure on all walls / the first chamber's
+walls / the last chamber's walls; 0 in the FEM baseline
 by construction), ``inlet_velocity_max`` (m/s, mean inflow velocity),
 ``air_velocity_max`` (m/s, mean speed in the air), ``gap_min`` (m, the
 smallest wall gap, section2d and full3d), ``peak_pressure`` (Pa).  2D
@@ -156,6 +167,8 @@ INLET_D = 2 * MM
 TOL = 1e-6
 
 VARIANTS = ("chamber2d", "section2d", "full3d")
+#: Readings of the clamp (``clamp``; chamber2d has its own: both outer edges).
+CLAMPS = ("left_top", "chamber_left_top", "left", "chamber_left", "chamber_sides_top")
 
 #: The gravity step: load increments down to 2^-GRAVITY_SPLITS of the weight (the free
 #: actuator sags by centimetres, which one Newton solve does not reach).
@@ -254,6 +267,8 @@ class Config:
     newton_max_iterations: int = param(30, "", "Newton iteration limit per solve", min=1,
                                        max=1000)
     newton_secant_pairs: int = secant_pairs_param()
+    clamp: str = param("left_top", "", "section2d, full3d: which faces are fixed (readings of "
+                       "the paper's clamp, module docs)", choices=CLAMPS)
     symmetry: bool = param(True, "", "full3d: model the half z <= depth/2 with the "
                            "mid-plane as a plane of symmetry (actuator, clamp, inlet, gravity "
                            "and pressure are mirror-symmetric about it); false meshes the "
@@ -286,6 +301,23 @@ class Config:
     @property
     def h_fluid(self) -> float:
         return self.h_air or (1 * MM if self.dim == 2 else 3 * MM)
+
+    @property
+    def clamp_base(self) -> bool:
+        """Whether the left face is fixed over the base too (else above the base only)."""
+        return not self.clamp.startswith("chamber_")
+
+    @property
+    def clamp_top(self) -> bool:
+        """Whether the first chamber's top face is fixed."""
+        return self.clamp.endswith("_top")
+
+    @property
+    def clamp_boundaries(self) -> str:
+        """The fixed boundaries (a regex of boundary names)."""
+        if self.variant != "chamber2d" and self.clamp == "chamber_sides_top":
+            return "clamp|gap1a"  # the first chamber's right wall keeps its contact name
+        return "clamp"
 
     def check(self) -> None:
         if self.channel_roof + CHANNEL > CHAMBER_H - TOP_WALL - 1 * MM:
@@ -405,16 +437,35 @@ def _glue_with_air(config: Config, lower, top, parts, with_air: bool, dim: int):
     def regions(shape):
         return shape.faces if dim == 2 else shape.solids
 
-    for s in (lower, top):
+    silicone = [lower, top]
+    if config.variant != "chamber2d" and not config.clamp_base:
+        # the left face ends at the chamber floor: the base's upper layer and the chamber
+        # layer as two solids, so that the left face is split at y = y0
+        g = layout(config)
+        silicone = [lower] + _split_at_height(top, g.y0, g.length, dim)
+    for s in silicone:
         regions(s).name = "silicone"
         regions(s).maxh = config.h_solid
     for p in parts:
         regions(p).name = "air"
         regions(p).maxh = config.h_fluid
-    shape = Glue([lower, top] + parts)
+    shape = Glue(silicone + parts)
     if not with_air:  # the silicone alone, its walls split where the air parts meet
         shape = Glue([r for r in regions(shape) if r.name == "silicone"])
     return shape
+
+
+def _split_at_height(shape, y: float, length: float, dim: int) -> list:
+    """``shape`` cut by the plane y = const into the parts below and above it."""
+    big = 2 * length + 1.0
+    if dim == 2:
+        below, above = _rect(-big, big, -big, y), _rect(-big, big, y, big)
+    else:
+        from netgen.occ import Box, Pnt
+
+        below = Box(Pnt(-big, -big, -big), Pnt(big, y, big))
+        above = Box(Pnt(-big, y, -big), Pnt(big, big, big))
+    return [shape * below, shape * above]
 
 
 def _edge_box(e):
@@ -490,9 +541,9 @@ def name_boundaries_2d(config: Config, shape) -> None:
             name = "clamp" if (_close(x0, x1) and (_close(cx, 0.0) or _close(cx, g.length))
                                ) else "outer"
         elif _close(x0, x1) and _close(cx, 0.0):
-            name = "clamp"
+            name = "clamp" if config.clamp_base or cy > g.y0 else "outer"
         elif _close(y0, y1) and _close(cy, g.y_top) and x1 <= CHAMBER_W + TOL:
-            name = "clamp"
+            name = "clamp" if config.clamp_top else "outer"
         elif _close(x0, x1):
             name = "outer"
             for i in range(g.n - 1):
@@ -584,9 +635,9 @@ def name_boundaries_3d(config: Config, shape) -> None:
         elif flat_y and _close(c.y, BASE_LAYER):
             name = "paper"
         elif flat_x and _close(c.x, 0.0):
-            name = "clamp"
+            name = "clamp" if config.clamp_base or c.y > g.y0 else "outer"
         elif flat_y and _close(c.y, g.y_top) and x1 <= CHAMBER_W + tol:
-            name = "clamp"
+            name = "clamp" if config.clamp_top else "outer"
         else:
             name = "outer"
             if flat_x and c.y > g.y0 + g.roof + CHANNEL + tol:
@@ -733,7 +784,8 @@ def build_problem(config: Config, mesh, steady: bool = False, air_as_solid: bool
     if config.model == "fsi" and not air_as_solid:
         fluid = FluidModel(rho=RHO_AIR, nu=MU_AIR / RHO_AIR, region="air",
                            smagorinsky=config.smagorinsky)
-    bcs = BoundaryConditions(velocity_dirichlet="clamp", displacement_dirichlet="clamp",
+    fixed = config.clamp_boundaries
+    bcs = BoundaryConditions(velocity_dirichlet=fixed, displacement_dirichlet=fixed,
                              backflow="inlet" if fluid is not None else "",
                              symmetry={"symmetry": 2} if dim == 3 and config.symmetry else None)
     newton = NewtonSettings.from_config(config)
@@ -753,6 +805,17 @@ def tip_point(config: Config) -> tuple[float, ...]:
     if config.dim == 2:
         return (g.length, 0.0)
     return (g.length, 0.0, 0.5 * g.depth)
+
+
+def tip_top_point(config: Config) -> tuple[float, ...] | None:
+    """The other reading of the 'right-most tip': the top corner of the last chamber's
+    free end (mid-depth in 3D); None for chamber2d."""
+    g = layout(config)
+    if config.variant == "chamber2d":
+        return None
+    if config.dim == 2:
+        return (g.length, g.y_top)
+    return (g.length, g.y_top, 0.5 * g.depth)
 
 
 # ---------------------------------------------------------------------- run
@@ -835,6 +898,8 @@ def run(config: Config, progress=None, out_dir=None):
     rec = Recorder(scene="pneunet", params=as_dict(config), problem=problem, out_dir=out_dir,
                    vtk=config.vtk, vtk_every=config.vtk_every)
     tip = rec.point(tip_point(config))
+    top = tip_top_point(config)
+    tip_top = rec.point(top) if top is not None else None
     probes = _Probes(config, problem)
     pairs = gap_pairs(config)
     gaps = GapMonitor(mesh, pairs, "silicone", min_gap=gap_limit(config)) if pairs else None
@@ -845,7 +910,14 @@ def run(config: Config, progress=None, out_dir=None):
                      first_increment=GRAVITY_FIRST_INCREMENT)
         _copy_state(static, problem)
         problem.relax_extension()
-        rec.extra["tip_dy_gravity"] = float(tip(problem.component("d"))[1])
+        d = problem.component("d")
+        u = tip(d)
+        rec.extra["tip_dx_gravity"] = float(u[0])
+        rec.extra["tip_dy_gravity"] = float(u[1])
+        if tip_top is not None:
+            u = tip_top(d)
+            rec.extra["tip_top_dx_gravity"] = float(u[0])
+            rec.extra["tip_top_dy_gravity"] = float(u[1])
 
     def record(step: int, t: float) -> None:
         d = problem.component("d")
@@ -862,7 +934,11 @@ def run(config: Config, progress=None, out_dir=None):
         k = int(np.argmin(np.abs(t - config.ramp_time)))
         out = {"tip_dx": float(series["tip_dx"][k]), "tip_dy": float(series["tip_dy"][k]),
                "tip_dy_gravity": rec.extra.get("tip_dy_gravity"),
-               "peak_pressure": float(series["inlet_pressure"][k])}
+               "tip_dx_gravity": rec.extra.get("tip_dx_gravity")}
+        if tip_top is not None:
+            out.update(tip_top_dx_gravity=rec.extra.get("tip_top_dx_gravity"),
+                       tip_top_dy_gravity=rec.extra.get("tip_top_dy_gravity"))
+        out["peak_pressure"] = float(series["inlet_pressure"][k])
         for key in ("dP_ave", "dP_first", "dP_last"):
             out[f"{key}_max"] = float(np.max(series[key]))
         out["wall_outward"] = float(series["wall_outward"][k])

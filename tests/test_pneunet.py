@@ -59,6 +59,46 @@ def test_gravity_alone_bends_the_free_actuator_down():
     assert q["tip_dy_gravity"] < -1e-4
     assert q["tip_dy"] == pytest.approx(q["tip_dy_gravity"], rel=1e-2)  # at rest after it
     assert q["gap_min"] > 0  # gravity alone closes no gap
+    # the free end turns clockwise: its bottom corner moves back, its top corner less back
+    # (or forward) and sinks more
+    assert q["tip_dx_gravity"] < 0
+    assert q["tip_dx"] == pytest.approx(q["tip_dx_gravity"], rel=1e-2)
+    assert q["tip_dx_gravity"] < q["tip_top_dx_gravity"]
+    assert q["tip_top_dy_gravity"] < q["tip_dy_gravity"]
+
+
+@pytest.mark.parametrize("variant", ["section2d", "full3d"])
+def test_clamp_readings_fix_the_faces_they_name(variant):
+    """Each reading of the clamp fixes the faces it says (measured by their size: the
+    left face 19 mm high over the base and 15 mm above it, the top face 8 mm less the
+    2 mm inlet, the first chamber's right wall 12 mm above the channel's roof in 2D)."""
+    from ngsolve import Integrate
+
+    from models import pneunet as pn
+
+    scene = get_scene("pneunet")
+    base = {"variant": variant, "model": "fem", "chambers": 2}
+    if variant == "full3d":
+        base.update(h=0.003)
+    mm = 1e-3
+    if variant == "section2d":
+        left, left_chamber, top, right = 19 * mm, 15 * mm, 6 * mm, 12 * mm
+    else:  # the half model: 7.5 mm deep, the inlet a half disk
+        d = 7.5 * mm
+        left, left_chamber = 19 * mm * d, 15 * mm * d
+        top = 8 * mm * d - 0.5 * math.pi * mm**2
+        right = 15 * mm * d - 3 * mm * 2 * mm  # less the channel's walls
+    expected = {"left_top": left + top, "chamber_left_top": left_chamber + top,
+                "left": left, "chamber_left": left_chamber,
+                "chamber_sides_top": left_chamber + top + right}
+    assert set(expected) == set(pn.CLAMPS)
+    if variant == "full3d":  # the two that split the left face (3D meshes take seconds)
+        expected = {k: expected[k] for k in ("chamber_left_top", "chamber_sides_top")}
+    for clamp, size in expected.items():
+        cfg = scene.make_config({**base, "clamp": clamp})
+        mesh = pn.make_mesh(cfg)
+        fixed = mesh.Boundaries(cfg.clamp_boundaries)
+        assert Integrate(1.0, mesh, definedon=fixed) == pytest.approx(size, rel=1e-3), clamp
 
 
 def test_touching_walls_stop_a_run_without_contact_with_a_typed_error():
@@ -143,7 +183,8 @@ def test_full3d_inflates_and_bends_down():
 
 @pytest.mark.parametrize("name, value", [("variant", "chamber3d"), ("model", "cfd"),
                                          ("ramp_time", 0.0), ("peak_pressure", -1.0),
-                                         ("order", 1), ("chambers", 1), ("steps", 0)])
+                                         ("order", 1), ("chambers", 1), ("steps", 0),
+                                         ("clamp", "bottom")])
 def test_bad_parameters_are_rejected(name, value):
     scene = get_scene("pneunet")
     with pytest.raises(InputError) as info:
