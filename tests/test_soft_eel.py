@@ -149,7 +149,7 @@ def test_spatial_points_find_the_material_point_now_at_a_place():
     X.Set(x)  # the reference coordinate, carried by the material
     pts = [(0.3, 0.2), (0.9, 0.7), (0.52, 0.52)]
     vals = SpatialPoints(mesh, pts).values(d, X)[:, 0]
-    for (px, py), xr in zip(pts[:2], vals[:2]):  # X + d(X) is the spatial point
+    for (px, py), xr in zip(pts[:2], vals[:2], strict=True):  # X + d(X) is the spatial point
         yr = py - 0.05 * xr * (1 - xr)
         assert xr + 0.1 * xr * yr == pytest.approx(px, abs=1e-7)
     assert math.isnan(vals[2])  # the body's material point is no fluid value

@@ -322,8 +322,10 @@ def test_extrapolation_weights_reproduce_a_quadratic():
     times, t_new = [0.0, 0.1, 0.3], 0.5  # uneven steps, as after a change of sub-step
     w = extrapolation_weights(times, t_new)
     assert sum(w) == pytest.approx(1.0)
-    assert sum(wi * (1 + 2 * t - 3 * t**2) for wi, t in zip(w, times)) == pytest.approx(
-        1 + 2 * t_new - 3 * t_new**2)
+    def q(t):
+        return 1 + 2 * t - 3 * t**2
+
+    assert sum(wi * q(t) for wi, t in zip(w, times, strict=True)) == pytest.approx(q(t_new))
 
 
 def test_error_control_converges_with_the_tolerance_and_records_on_the_grid():

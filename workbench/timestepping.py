@@ -416,7 +416,7 @@ def local_error(problem, times, states, t_new: float, order: int,
     """
     diff = problem.gfu.vec.CreateVector()
     diff.data = problem.gfu.vec
-    for w, x in zip(extrapolation_weights(times, t_new), states):
+    for w, x in zip(extrapolation_weights(times, t_new), states, strict=True):
         diff.data -= w * x
     now = problem.field_norms(problem.gfu.vec, ERROR_FIELDS)
     out = 0.0
