@@ -115,6 +115,20 @@ def time_of_max(name: str) -> Measure:
     return measure
 
 
+def over_body_and_tail(name: str) -> Measure:
+    """Quantity ``name`` (a wavelength over the body length) over body plus tail instead:
+    the same wavelength divided by the longer length, as the eel paper states its 0.49
+    (Sec. 3.2)."""
+    def measure(res, params):
+        from models import soft_eel as se
+        from workbench.params import make_config
+
+        v = res.quantities.get(name)
+        c = make_config(se.Config, res.params)
+        return None if v is None else float(v) * c.body_length / (c.body_length + c.tail_length)
+    return measure
+
+
 def cycle_amplitudes(res, frequency: float, name: str = "tail_z") -> list[float]:
     """Half the peak-to-peak of series ``name`` in every full drive cycle of the run."""
     t, z = np.asarray(res.series.get("time", [])), np.asarray(res.series.get(name, []))
@@ -294,9 +308,12 @@ EEL_ROWS = (
         _WAVE_WHERE + "; SVD of the fluid's lateral velocity (Sec. 2.5)",
         "imposed 28 mm/s, cycles 6-11, modes 2-3", "within 0.5-0.8 (anguilliform band)",
         between(0.5, 0.8)),
-    Row("wavelength_with_tail_imposed", "wavelength / (body + tail)", "eel_imposed_paper",
-        quantity("wavelength_ratio_with_tail"), "", 1.0, {"experiment": 0.49}, _WAVE_WHERE,
-        "imposed 28 mm/s, cycles 6-11, modes 2-3"),
+    Row("wavelength_with_tail_imposed", "the same wavelength / (body + tail)",
+        "eel_imposed_paper", over_body_and_tail("wavelength_ratio_fluid"), "", 1.0,
+        {"experiment": 0.49}, _WAVE_WHERE + "; the body's wavelength over the longer length",
+        "imposed 28 mm/s, cycles 6-11, modes 2-3, fluid-field modes",
+        evidence={"midline_modes": over_body_and_tail("wavelength_ratio"),
+                  "fit_with_tail_marker": quantity("wavelength_ratio_with_tail")}),
     Row("wavelength_imposed_stroke", "wavelength / body length, stroke calibration",
         "eel_imposed_paper_stroke", quantity("wavelength_ratio"), "", 1.0,
         {"experiment": 0.63}, _WAVE_WHERE, "as above, the stroke reading of Sec. 2.3",
@@ -313,11 +330,28 @@ EEL_ROWS = (
 # with gravity (Sec. 3, App. B, Fig. A1), the fast one without (App. B, Fig. A2).
 _PN_QUICK = {"variant": "chamber2d", "h": 0.001, "h_air": 0.002, "steps": 4}
 
+_GRAVITY_3D = {"variant": "full3d", "model": "fem", "peak_pressure": 0.0, "ramp_time": 0.01,
+               "steps": 1}
+_GRAVITY_2D = {**_GRAVITY_3D, "variant": "section2d"}
+_CLAMP_ABOUT = {"left_top": "the left face over the whole height and the top face",
+                "chamber_left_top": "the first chamber's left face above the base and its top",
+                "left": "the left face over the whole height only",
+                "chamber_left": "the first chamber's left face above the base only",
+                "chamber_sides_top": "the first chamber's left and right walls and its top "
+                                     "(App. A: 'the side and top walls')"}
+
 PNEUNET_CASES = (
-    Case("pneunet_gravity_3d", "pneunet",
-         {"variant": "full3d", "model": "fem", "peak_pressure": 0.0, "ramp_time": 0.01,
-          "steps": 1}, {**_PN_QUICK, "steps": 1},
+    Case("pneunet_gravity_3d", "pneunet", _GRAVITY_3D, {**_PN_QUICK, "steps": 1},
          "3D, the stationary gravity step at 0 kPa (FEM: the air carries no load at rest)"),
+    Case("pneunet_gravity_3d_sides_top", "pneunet",
+         {**_GRAVITY_3D, "clamp": "chamber_sides_top"}, {**_PN_QUICK, "steps": 1},
+         "as pneunet_gravity_3d, clamp: " + _CLAMP_ABOUT["chamber_sides_top"]),
+    Case("pneunet_gravity_3d_depth10", "pneunet", {**_GRAVITY_3D, "depth": 0.01},
+         {**_PN_QUICK, "steps": 1}, "as pneunet_gravity_3d, 10 mm deep (the paper gives no "
+         "depth; 15 mm is the scene's assumption)"),
+    *(Case(f"pneunet_gravity_2d_{k}", "pneunet", {**_GRAVITY_2D, "clamp": k},
+           {**_PN_QUICK, "steps": 1}, f"screening in the 2D section, clamp: {about}")
+      for k, about in _CLAMP_ABOUT.items()),
     Case("pneunet_ramp1s_3d", "pneunet",
          {"variant": "full3d", "model": "fsi", "ramp_time": 1.0, "steps": 100},
          {**_PN_QUICK, "ramp_time": 0.1},
@@ -329,13 +363,30 @@ PNEUNET_CASES = (
 )
 
 _GRAVITY = "3D, 0 kPa after the stationary gravity step, right-most tip; FSI and FEM alike"
+
+
+def _gravity_rows(case: str, label: str, conditions: str, judged: bool) -> tuple[Row, ...]:
+    """The tip's x and y under gravity on ``case`` (the goal only where ``judged``)."""
+    rows = []
+    for axis, ref in (("x", -46.0), ("y", -80.0)):
+        rows.append(Row(f"tip_d{axis}_{case.removeprefix('pneunet_')}", f"tip {axis} {label}",
+                        case, quantity(f"tip_d{axis}_gravity"), "mm", 1e3,
+                        {"simulation": ref}, "Sec. 3.1, text on Fig. 5", conditions,
+                        "within 10 %" if judged else "", within(ref, 0.1) if judged else None,
+                        compare="simulation",
+                        evidence={"top_corner": quantity(f"tip_top_d{axis}_gravity")}))
+    return tuple(rows)
+
+
 PNEUNET_ROWS = (
-    Row("tip_dx_gravity", "tip x under gravity", "pneunet_gravity_3d", initial("tip_dx"),
-        "mm", 1e3, {"simulation": -46.0}, "Sec. 3.1, text on Fig. 5", _GRAVITY,
-        "within 10 %", within(-46.0, 0.1), compare="simulation"),
-    Row("tip_dy_gravity", "tip y under gravity", "pneunet_gravity_3d", initial("tip_dy"),
-        "mm", 1e3, {"simulation": -80.0}, "Sec. 3.1, text on Fig. 5", _GRAVITY,
-        "within 10 %", within(-80.0, 0.1), compare="simulation"),
+    *_gravity_rows("pneunet_gravity_3d", "under gravity", _GRAVITY, True),
+    *_gravity_rows("pneunet_gravity_3d_sides_top", "under gravity, side-and-top clamp",
+                   _GRAVITY + "; App. A's clamp", True),
+    *_gravity_rows("pneunet_gravity_3d_depth10", "under gravity, 10 mm deep",
+                   _GRAVITY + "; 10 mm deep", True),
+    *(r for k in _CLAMP_ABOUT for r in _gravity_rows(
+        f"pneunet_gravity_2d_{k}", f"under gravity, 2D section, clamp {k}",
+        "the 2D section (screening the clamp readings), 0 kPa", False)),
     Row("dP_ave_ramp1s", "dP_ave over the ramp (median)", "pneunet_ramp1s_3d",
         over_run("dP_ave", "median"), "Pa", 1.0, {"simulation": "10-20"},
         "App. B, text on Fig. A1", "1 s ramp, gravity", "within 10-50 Pa", between(10, 50),
@@ -390,12 +441,11 @@ def measures_of(res, case: Case, params: dict) -> dict[str, float | None]:
 def run_case(case: Case, quick: bool, runs: Path, threads_n: int | None,
              progress: bool = True) -> dict:
     """Run one case (from its checkpoint where one is left) and return its stored entry."""
+    from models import get_scene
     from workbench.errors import NumericalError
     from workbench.parallel import threads
     from workbench.progress import TimeBar
     from workbench.runner import checkpointing
-
-    from models import get_scene
 
     scene = get_scene(case.scene)
     params = case.params(quick)
