@@ -6,7 +6,7 @@ import pytest
 from netgen.occ import OCCGeometry, Rectangle, X
 from ngsolve import Mesh
 
-from workbench.errors import NewtonDivergence
+from workbench.errors import InputError, NewtonDivergence
 from workbench.materials import NeoHooke
 from workbench.newton import NewtonSettings
 from workbench.problem import BoundaryConditions, MonolithicProblem
@@ -348,3 +348,17 @@ def test_error_control_converges_with_the_tolerance_and_records_on_the_grid():
     # the same run without the tolerance: 0.04 s steps throughout, ten times the error
     fixed = abs(tip(TimeLoop(dt=0.04, t_end=0.4), _smooth_beam()) - ref) / abs(ref)
     assert fixed > 10 * errors[2]
+
+
+def test_a_step_started_from_the_last_level_ends_where_the_extrapolated_one_does():
+    tips, iterations = [], []
+    for start in ("extrapolated", "last_level"):
+        problem = _beam(25, start=start, step_rtol=1e-10)
+        loop = TimeLoop(dt=0.02, t_end=0.2, scheme="crank_nicolson")
+        loop.run(problem, lambda s, t: None)
+        tips.append(problem.component("d")(problem.mesh(1.0, 0.05))[1])
+        iterations.append(loop.log.newton_iterations)
+    assert tips[1] == pytest.approx(tips[0], rel=1e-7)
+    assert iterations[1] != iterations[0]  # another start: another iteration path
+    with pytest.raises(InputError):
+        NewtonSettings(start="midway")

@@ -25,6 +25,8 @@ class NewtonStats:
 
 #: What a later time step's ``step_rtol`` is relative to (:class:`NewtonSettings`).
 STEP_REFERENCES = ("start", "last_level")
+#: Where a later time step's Newton iteration starts (:class:`NewtonSettings`).
+STEP_STARTS = ("extrapolated", "last_level")
 #: The Jacobian refresh rules (:class:`NewtonSettings`).
 REFRESH_RULES = ("cost", "rate")
 
@@ -65,6 +67,12 @@ class NewtonSettings:
     10-600 times the last level's, so relative to it a step ended with
     residuals of 0.1-7 against 1.5 for the whole first step, barely
     converged; relative to the last level it ends at 1e-4 to 2e-2.
+
+    ``start`` says where a later step's iteration starts: ``"extrapolated"``
+    (default), the linear extrapolation of the last two levels, or
+    ``"last_level"``, the last level itself (a thin strip turning through
+    large angles, whose linear extrapolation stretches it, starts better
+    there).
 
     Steps are controlled by the affine-invariant natural monotonicity test:
     a step ``x - omega du`` is accepted when the simplified correction
@@ -111,9 +119,11 @@ class NewtonSettings:
     floor_rtol: float = 1e-10
     stall_rtol: float = 1e-6
     step_reference: str = "start"
+    start: str = "extrapolated"
 
     def __post_init__(self):
-        for name, allowed in (("refresh", REFRESH_RULES), ("step_reference", STEP_REFERENCES)):
+        for name, allowed in (("refresh", REFRESH_RULES), ("step_reference", STEP_REFERENCES),
+                              ("start", STEP_STARTS)):
             value = getattr(self, name)
             if value not in allowed:
                 raise InputError(name, value, "one of " + ", ".join(allowed))

@@ -343,7 +343,7 @@ class MonolithicProblem:
         self.gfu_star = (GridFunction(self.X) if fluid is not None and fluid.smagorinsky
                          and not steady else None)
         self._have_previous = False
-        self._extrapolating = False
+        self._extrapolating = self._later = False
         self._step_reference = None  # NewtonSettings.step_reference 'last_level'
         self._build_forms(get_extension(extension) if self.fsi else None)
         self.newton = Newton(self.a, self.b, self.gfu, self.X.FreeDofs(), self.solver,
@@ -827,7 +827,10 @@ class MonolithicProblem:
             self._extrapolated.data = self.gfu.vec
         if self.gfu_star is not None:
             self.gfu_star.vec.data = self._extrapolated
-        self._extrapolating = extrapolate and same_dt and self._have_previous
+        # a later step: the step tolerance applies; its start extrapolated or the last level
+        self._later = same_dt and self._have_previous
+        self._extrapolating = (extrapolate and self._later
+                               and self.newton.settings.start == "extrapolated")
         self.gfu_old.vec.data = self.gfu.vec
         self._have_previous = True
         if self.mesh_motion is not None:  # both levels from the data, whatever came before
@@ -897,7 +900,8 @@ class MonolithicProblem:
         :meth:`~workbench.newton.Newton.solve`.
         """
         settings = self.newton.settings
-        later = step >= 2 and self._extrapolating
+        later = step >= 2 and (self._extrapolating
+                               or (self._later and settings.start == "last_level"))
         rtol = settings.step_rtol if later else None
         reference = self._step_reference if later else None
         try:
