@@ -55,7 +55,8 @@ import numpy as np
 
 from workbench.errors import InputError
 from workbench.extension import EXTENSIONS
-from workbench.params import as_dict, param, secant_pairs_param
+from workbench.newton import STEP_REFERENCES, STEP_STARTS
+from workbench.params import as_dict, param, secant_pairs_param, time_tolerance_param
 from workbench.scene import Scene
 
 MM = 1e-3
@@ -114,6 +115,10 @@ class Config:
     steps_per_cycle: int = param(80, "", "time steps per drive cycle (80: fewer make the "
                                  "thin laminate's Newton iterations balloon, 20 fail near "
                                  "resonance)", min=4, max=10000)
+    max_halvings: int = param(0, "", "a step whose Newton solve fails, or whose error exceeds "
+                              "time_tolerance, is retried in halves, this many times", min=0,
+                              max=12)
+    time_tolerance: float = time_tolerance_param()
     max_dt: float = param(5e-3, "s", "largest time step (bounds dt at low frequencies)",
                           min=0.0, min_exclusive=True, max=1.0)
     order: int = param(2, "", "polynomial order k of velocity and displacement (pressure "
@@ -173,6 +178,14 @@ class Config:
                                     "the next step cannot recover from)",
                                     min=0.0, min_exclusive=True, max=0.1)
     newton_secant_pairs: int = secant_pairs_param()
+    newton_step_reference: str = param("start", "", "what newton_step_rtol is relative to: "
+                                       "the residual of the extrapolated start, or of the "
+                                       "last time level at the new time (the step's own "
+                                       "change; workbench.newton.NewtonSettings)",
+                                       choices=STEP_REFERENCES)
+    newton_start: str = param("extrapolated", "", "where a later step's Newton iteration "
+                              "starts: the extrapolated last two levels, or the last level",
+                              choices=STEP_STARTS)
     newton_reuse: bool = param(True, "", "reuse the factorised Jacobian across Newton "
                                "iterations and steps")
     vtk: bool = param(False, "", "write fields to VTK (.vtu + .pvd) in the output directory")

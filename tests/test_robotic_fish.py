@@ -158,3 +158,15 @@ def test_square_wave_and_field_regimes():
     t = (c.ramp_cycles + 0.1) / c.frequency
     assert rf.voltages(c, t) == pytest.approx((1500.0, -500.0))
     assert make_config(rf.Config, {"d33": 5e-10}).coefficients[0] == 5e-10
+
+
+def test_newton_step_reference_reaches_the_newton_settings():
+    from workbench.newton import NewtonSettings
+
+    assert NewtonSettings.from_config(make_config(rf.Config, {})).step_reference == "start"
+    c = make_config(rf.Config, {"newton_step_reference": "last_level",
+                                "newton_step_rtol": 1e-4})
+    settings = NewtonSettings.from_config(c)
+    assert (settings.step_reference, settings.step_rtol) == ("last_level", 1e-4)
+    with pytest.raises(InputError):
+        make_config(rf.Config, {"newton_step_reference": "end"})
