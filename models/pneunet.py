@@ -135,7 +135,11 @@ by construction), ``inlet_velocity_max`` (m/s, mean inflow velocity),
 smallest wall gap, section2d and full3d), ``peak_pressure`` (Pa).  2D
 quantities are per unit depth where that matters (none of the above).
 Series: ``time``, ``inlet_pressure``, ``tip_dx``, ``tip_dy``, ``dP_ave``,
-``dP_first``, ``dP_last``, ``inlet_velocity``, ``air_velocity``, ``gap``.
+``dP_first``, ``dP_last``, ``inlet_velocity``, ``air_velocity``, ``gap``,
+``wall_outward`` (m, the mean outward displacement of the cavity walls) and
+``volume_01`` ... (m^3, in 2D m^2: each chamber's volume in the current
+configuration, the half in the symmetric 3D model: the order in which the
+chambers inflate).
 """
 
 from __future__ import annotations
@@ -830,7 +834,7 @@ class _Probes:
     """Means of the air pressure on wall sets, inflow and air speed, in the current state."""
 
     def __init__(self, config: Config, problem):
-        from ngsolve import InnerProduct, Integrate, sqrt
+        from ngsolve import CF, InnerProduct, Integrate, sqrt, x, y, z
 
         from workbench.kinematics import MeshMap, area_vector, outward_normal
 
@@ -840,9 +844,22 @@ class _Probes:
         d, v, p = (problem.component(k) for k in ("d", "v", "p"))
         walls = self.mesh.Boundaries(CAVITY_WALLS)
         # out of the cavity = into the silicone
-        self._outward = -InnerProduct(d, outward_normal(self.mesh, CAVITY_WALLS, "silicone"))
+        N = outward_normal(self.mesh, CAVITY_WALLS, "silicone")  # into the cavity
+        self._outward = -InnerProduct(d, N)
         self._wall_area = Integrate(1.0, self.mesh, definedon=walls)
         self._integrate = Integrate
+        # each chamber's volume (area in 2D) now: -1/dim of the flux of x through its walls
+        # (n da = cof(F) N dA out of the cavity), x from a point on the symmetry plane at
+        # the chamber's centre, so that neither the plane nor the channel's openings in
+        # its side walls add a term of the actuator's motion
+        g = layout(config)
+        self._chambers = {}
+        for i in range(1, config.n_chambers + 1):
+            x0, x1, y0, y1 = g.cavity(i - 1)
+            centre = [0.5 * (x0 + x1), 0.5 * (y0 + y1)] + ([0.5 * g.depth] if dim == 3 else [])
+            X = CF(tuple(c - c0 for c, c0 in zip((x, y, z)[:dim], centre, strict=True)))
+            flux = -InnerProduct(X + d, area_vector(d, dim, N)) / dim
+            self._chambers[i] = (self.mesh.Boundaries(f"chamber{i}"), flux)
         if not self.fsi:
             return
         da = sqrt(InnerProduct(area_vector(d, dim), area_vector(d, dim)))  # current dA / dA0
@@ -859,6 +876,8 @@ class _Probes:
         integ, mesh = self._integrate, self.mesh
         out = {"wall_outward": integ(self._outward, mesh,
                                      definedon=mesh.Boundaries(CAVITY_WALLS)) / self._wall_area}
+        for i, (walls, flux) in self._chambers.items():  # how far each chamber has inflated
+            out[f"volume_{i:02d}"] = integ(flux, mesh, definedon=walls)
         if not self.fsi:
             out.update(dP_ave=0.0, dP_first=0.0, dP_last=0.0, inlet_velocity=0.0,
                        air_velocity=0.0)

@@ -124,6 +124,12 @@ def test_the_section_bends_down_to_the_peak_pressure_with_its_walls_apart():
     assert q["peak_pressure"] == pytest.approx(50e3)
     assert q["gap_min"] > 1e-3  # of the 2 mm between the chambers
     assert q["tip_dy"] < q["tip_dy_gravity"] - 5e-3  # it bends down, towards the paper
+    # every chamber inflates, from about the 6 x 13 mm of its cavity at rest (less the
+    # flux through the channel's openings in its side walls, 2 x 3 mm^2)
+    s = res.series
+    volume = np.array([s[f"volume_{i:02d}"] for i in (1, 2, 3)])
+    assert volume[:, 0] == pytest.approx(6e-3 * 13e-3 - 6e-6, rel=0.05)  # the gravity state
+    assert (volume[:, -1] > 1.2 * volume[:, 0]).all()
 
 
 def test_full3d_mesh_names_every_wall():
