@@ -129,6 +129,27 @@ def over_body_and_tail(name: str) -> Measure:
     return measure
 
 
+def inflation_lead(res, params) -> float | None:
+    """How much earlier the last chamber reaches half its final volume increase than the
+    first (s; positive: the last chamber inflates first)."""
+    keys = sorted(k for k in res.series if k.startswith("volume_"))
+    t = np.asarray(res.series.get("time", []))
+    if len(keys) < 2 or len(t) < 3:
+        return None
+
+    def half_time(key):
+        v = np.asarray(res.series[key])
+        rise = v - v[0]
+        if not rise[-1] > 0:
+            return None
+        k = int(np.argmax(rise >= 0.5 * rise[-1]))
+        a, b = rise[k - 1], rise[k]  # linear between the two samples around it
+        return float(t[k - 1] + (0.5 * rise[-1] - a) / (b - a) * (t[k] - t[k - 1]))
+
+    first, last = half_time(keys[0]), half_time(keys[-1])
+    return None if first is None or last is None else first - last
+
+
 def cycle_amplitudes(res, frequency: float, name: str = "tail_z") -> list[float]:
     """Half the peak-to-peak of series ``name`` in every full drive cycle of the run."""
     t, z = np.asarray(res.series.get("time", [])), np.asarray(res.series.get(name, []))
@@ -401,6 +422,14 @@ PNEUNET_ROWS = (
         "within 30 %", within(1500.0, 0.3), compare="simulation",
         evidence={"at_time_s": time_of_max("dP_ave"),
                   "median": over_run("dP_ave", "median")}),
+    Row("inflation_lead_ramp01s", "last chamber's lead in inflating over the first",
+        "pneunet_ramp01s_3d", inflation_lead, "s", 1.0,
+        {"simulation": "> 0 (the last chambers inflate first)"}, "App. B, text on Fig. A3",
+        "0.1 s ramp, no gravity; the time to half the final volume increase",
+        "positive", lambda v: v > 0, compare=""),
+    Row("inflation_lead_ramp1s", "last chamber's lead in inflating over the first",
+        "pneunet_ramp1s_3d", inflation_lead, "s", 1.0, {"simulation": "about 0 (uniform)"},
+        "Sec. 3 and App. B: 'inflate uniformly'", "1 s ramp, gravity", compare=""),
     Row("dP_first_min_ramp01s", "dP_first minimum (sign)", "pneunet_ramp01s_3d",
         over_run("dP_first", "min"), "Pa", 1.0, {"simulation": "< 0"},
         "App. B, text on Fig. A2", "0.1 s ramp, no gravity", "negative", lambda v: v < 0,

@@ -98,3 +98,11 @@ def test_quick_runs_every_case_writes_the_report_and_resumes(tmp_path, monkeypat
     assert v.main(["--quick", "--out", str(tmp_path)]) == 0
     again = _strict((tmp_path / "validation_robotic_fish.json").read_text())
     assert again["rows"] == fish["rows"]
+
+
+def test_the_inflation_lead_is_how_much_earlier_the_last_chamber_inflates():
+    t = np.linspace(0.0, 1.0, 101)
+    res = Result(scene="pneunet", params={}, series={
+        "time": t, "volume_01": 1.0 + np.clip(t - 0.2, 0, None),  # half at t = 0.6
+        "volume_02": 1.0 + np.clip(2 * t, 0, 1.0)})  # half at t = 0.25
+    assert v.inflation_lead(res, {}) == pytest.approx(0.35, abs=1e-9)
