@@ -90,6 +90,8 @@ class Config:
                              max=200.0)
     waveform: str = param("sine", "", "drive voltage wave form (the paper's force sweep used "
                           "square)", choices=("sine", "square"))
+    switch_time: float = param(0.0, "s", "square wave: time a switch between the levels takes "
+                               "(a smooth swing); 0: an ideal jump", min=0.0, max=1.0)
     voltage_min: float = param(-500.0, "V", "lowest drive voltage (MFC rating: -500 V)",
                                min=-500.0, max=1500.0)
     voltage_max: float = param(1500.0, "V", "highest drive voltage (MFC rating: +1500 V)",
@@ -579,15 +581,29 @@ def voltages(config: Config, t):
     v_amp = 0.5 * (c.voltage_max - c.voltage_min)
     w = 2 * math.pi * c.frequency
     t_ramp = c.ramp_cycles / c.frequency
+    # a square wave that swings over switch_time: sin(pi/2 u), u = sin(w t) / sin(pi f t_s)
+    # clipped to [-1, 1] (u rises linearly through a zero of the sine, over t_s)
+    a = math.sin(min(math.pi * c.frequency * c.switch_time, 0.5 * math.pi))
     if isinstance(t, (int, float)):
         sn = math.sin(w * t)
-        wave = sn if c.waveform == "sine" else (1.0 if sn > 0 else -1.0 if sn < 0 else 0.0)
+        if c.waveform == "sine":
+            wave = sn
+        elif a > 0:
+            wave = math.sin(0.5 * math.pi * max(-1.0, min(1.0, sn / a)))
+        else:
+            wave = 1.0 if sn > 0 else -1.0 if sn < 0 else 0.0
         ramp = 1.0 if t >= t_ramp else 0.5 * (1 - math.cos(math.pi * t / t_ramp))
     else:
         from ngsolve import IfPos, cos, sin
 
         sn = sin(w * t)
-        wave = sn if c.waveform == "sine" else IfPos(sn, 1.0, IfPos(-sn, -1.0, 0.0))
+        if c.waveform == "sine":
+            wave = sn
+        elif a > 0:
+            u = IfPos(sn - a, 1.0, IfPos(-sn - a, -1.0, sn / a))
+            wave = sin(0.5 * math.pi * u)
+        else:
+            wave = IfPos(sn, 1.0, IfPos(-sn, -1.0, 0.0))
         ramp = (IfPos(t - t_ramp, 1.0, 0.5 * (1 - cos(math.pi * t / t_ramp)))
                 if t_ramp > 0 else 1.0)
     return ramp * (v_mid + v_amp * wave), ramp * (v_mid - v_amp * wave)

@@ -160,6 +160,22 @@ def test_square_wave_and_field_regimes():
     assert make_config(rf.Config, {"d33": 5e-10}).coefficients[0] == 5e-10
 
 
+def test_a_square_wave_with_a_switch_time_swings_over_it_smoothly():
+    from netgen.geom2d import unit_square
+    from ngsolve import Mesh, Parameter
+
+    c = make_config(rf.Config, {"waveform": "square", "switch_time": 0.01, "frequency": 1.0,
+                                "ramp_cycles": 0})
+    assert rf.voltages(c, 0.5) == pytest.approx((500.0, 500.0))  # mid-swing at the zero
+    assert rf.voltages(c, 0.505) == pytest.approx((-500.0, 1500.0))  # done after t_s
+    assert rf.voltages(c, 0.496)[0] > rf.voltages(c, 0.498)[0] > rf.voltages(c, 0.5)[0]
+    mesh = Mesh(unit_square.GenerateMesh(maxh=0.5))
+    for t in (0.2, 0.4975, 0.5012, 0.8):  # the coefficient function says the same
+        time = Parameter(t)
+        va, vb = rf.voltages(c, time)
+        assert (va(mesh(0.5, 0.5)), vb(mesh(0.5, 0.5))) == pytest.approx(rf.voltages(c, t))
+
+
 def test_newton_step_reference_reaches_the_newton_settings():
     from workbench.newton import NewtonSettings
 
