@@ -150,7 +150,7 @@ import numpy as np
 
 from workbench.errors import InputError
 from workbench.extension import EXTENSIONS
-from workbench.params import as_dict, param, secant_pairs_param
+from workbench.params import as_dict, param, secant_pairs_param, time_tolerance_param
 from workbench.scene import Scene
 
 MM = 1e-3
@@ -209,6 +209,7 @@ class Config:
                               "halves, down to 1/2^max_halvings of the step (contact, "
                               "large bulging); the shorter step is kept until it "
                               "converges twice in a row", min=0, max=12)
+    time_tolerance: float = time_tolerance_param()
     chambers: int = param(11, "", "number of chambers (section2d, full3d; chamber2d has "
                           "one)", min=2, max=11)
     order: int = param(2, "", "polynomial order k of velocity and displacement (air "
