@@ -237,6 +237,10 @@ _FISH_QUICK = {"dim": 2, "fluid": False, "cycles": 1.5, "ramp_cycles": 0.5, "bod
                "steps_per_cycle": 24, "max_dt": 0.05}
 # the square wave's switching in vacuum needs the finer step
 _FISH_QUICK_SQUARE = {**_FISH_QUICK, "steps_per_cycle": 48}
+# the ideal square jump (2000 V within a step) stops Newton at the first switch at 40 and
+# 200 steps per cycle: the switch swings over 5 ms (a regularisation; the paper's
+# amplifier slews faster), and the steps around it are halved
+_SQUARE = {"waveform": "square", "switch_time": 0.005, "max_halvings": 4}
 _FISH_3D = {"dim": 3, "cycles": 6, "ramp_cycles": 1, "steps_per_cycle": 40, "max_dt": 0.025}
 _FISH_2D = {"dim": 2, "cycles": 6, "ramp_cycles": 1, "steps_per_cycle": 40, "max_dt": 0.025}
 
@@ -244,8 +248,8 @@ FISH_CASES = (
     Case("fish_1hz_sine_3d", "robotic_fish", {**_FISH_3D, "frequency": 1.0, "waveform": "sine"},
          _FISH_QUICK, "3D, 1 Hz, sine drive, W = 0.5 mm"),
     Case("fish_1hz_square_3d", "robotic_fish",
-         {**_FISH_3D, "frequency": 1.0, "waveform": "square"}, _FISH_QUICK_SQUARE,
-         "3D, 1 Hz, square drive (the force sweep's waveform), W = 0.5 mm"),
+         {**_FISH_3D, "frequency": 1.0, **_SQUARE}, _FISH_QUICK_SQUARE,
+         "3D, 1 Hz, square drive (the force sweep's waveform) swinging over 5 ms, W = 0.5 mm"),
     Case("fish_1hz_sine_3d_paper_W", "robotic_fish",
          {**_FISH_3D, "frequency": 1.0, "waveform": "sine", "electrode_distance": 5.33e-5},
          _FISH_QUICK, "3D, 1 Hz, sine drive, the paper's W = 0.0533 mm (Table 1, Eq. 5)"),
@@ -253,9 +257,12 @@ FISH_CASES = (
          {**_FISH_QUICK, "frequency": 3.0}, "3D, 3 Hz, sine drive (Fig. 5, Fig. 14)"),
     Case("fish_1hz_sine_2d", "robotic_fish", {**_FISH_2D, "frequency": 1.0, "waveform": "sine"},
          _FISH_QUICK, "2D section, 1 Hz, sine drive, W = 0.5 mm"),
+    Case("fish_1hz_sine_2d_paper_W", "robotic_fish",
+         {**_FISH_2D, "frequency": 1.0, "waveform": "sine", "electrode_distance": 5.33e-5},
+         _FISH_QUICK, "2D section, 1 Hz, sine drive, the paper's W = 0.0533 mm"),
     Case("fish_1hz_square_2d", "robotic_fish",
-         {**_FISH_2D, "frequency": 1.0, "waveform": "square"}, _FISH_QUICK_SQUARE,
-         "2D section, 1 Hz, square drive, W = 0.5 mm"),
+         {**_FISH_2D, "frequency": 1.0, **_SQUARE}, _FISH_QUICK_SQUARE,
+         "2D section, 1 Hz, square drive swinging over 5 ms, W = 0.5 mm"),
 )
 
 _TAIL_1HZ = {"experiment": 24.7, "simulation": 34.0}
@@ -285,6 +292,9 @@ FISH_ROWS = (
     Row("tail_1hz_sine_2d", "tail-end amplitude at 1 Hz, sine (2D section)",
         "fish_1hz_sine_2d", quantity("tail_amplitude"), "mm", 1e3, _TAIL_1HZ, _TAIL_WHERE,
         _TAIL_COND + "; here the 2D section", evidence=_STEADY),
+    Row("tail_1hz_sine_2d_paper_W", "tail-end amplitude at 1 Hz, sine, W = 0.0533 mm (2D)",
+        "fish_1hz_sine_2d_paper_W", quantity("tail_amplitude"), "mm", 1e3, _TAIL_1HZ,
+        _TAIL_WHERE, _TAIL_COND + "; here the 2D section", evidence=_STEADY),
     Row("tail_1hz_square_2d", "tail-end amplitude at 1 Hz, square (2D section)",
         "fish_1hz_square_2d", quantity("tail_amplitude"), "mm", 1e3, _TAIL_1HZ, _TAIL_WHERE,
         _TAIL_COND + "; here the 2D section", evidence=_STEADY),
