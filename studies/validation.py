@@ -4,6 +4,7 @@
     python -m studies.validation pneunet --cases pneunet_gravity_3d
     python -m studies.validation robotic_fish soft_eel --list
     python -m studies.validation --quick               # coarse versions of every case
+    python -m studies.validation --report              # the report from the stored runs
 
 Each case is a named entry of :data:`CASES`: a scene and the ``--set``
 overrides that put it under the paper's conditions, so that every case is
@@ -446,6 +447,24 @@ PNEUNET_ROWS = (
         compare=""),
 )
 
+#: What has been measured about a row's gap, with where the measurements are.
+FINDINGS = {
+    **dict.fromkeys(
+        [r.key for r in PNEUNET_ROWS if r.key.startswith("tip_d")],
+        "no reading of the tip point, the clamp, the mesh, the order, the bulk modulus or "
+        "the depth closes the gap; the section passes through the paper's point with "
+        "gravity scaled by 0.5-0.6: the model is about 1.7 times more compliant per unit "
+        "weight than the paper's (docs/pneunet.md, 'Validation: the sag under gravity')"),
+    **dict.fromkeys(
+        ["wavelength_imposed", "wavelength_fluid_imposed", "wavelength_with_tail_imposed"],
+        "the paper's decomposition (fluid field) and the midline's agree (1.06, 1.10): the "
+        "decomposition is not the cause; the body wave itself is longer. Candidates not yet "
+        "run: the stroke reading of the calibration (eel_imposed_paper_stroke) and the "
+        "muscles' phase pattern (Fig. 5)"),
+    "tail_1hz_sine_2d": "2D section: a plate in cylindrical bending of the planform's mean "
+                        "height; the 3D cases carry the comparison",
+}
+
 CASES = {c.name: c for c in FISH_CASES + EEL_CASES + PNEUNET_CASES}
 ROWS = {"robotic_fish": FISH_ROWS, "soft_eel": EEL_ROWS, "pneunet": PNEUNET_ROWS}
 
@@ -456,6 +475,11 @@ def _load(path: Path) -> dict:
         return json.loads(path.read_text())
     except (OSError, ValueError):
         return {}
+
+
+def _ran(cases: dict) -> dict:
+    """The stored cases that were run (not the report's 'not run' places)."""
+    return {n: e for n, e in cases.items() if e.get("sets") is not None}
 
 
 def _finite(v):
@@ -504,21 +528,25 @@ def run_case(case: Case, quick: bool, runs: Path, threads_n: int | None,
         res, error = err.result, err.to_dict()
     finally:
         bar.close()
-    entry = {"sets": params, "status": res.status if res is not None else "failed",
-             "wall_time_s": res.wall_time_s if res is not None else time.perf_counter() - t0,
-             "ndof": res.ndof if res is not None else None,
-             "newton_iterations_per_step": (res.metadata.get("newton_iterations_per_step")
-                                            if res is not None else None),
-             "factorizations_per_step": (res.metadata.get("factorizations_per_step")
-                                         if res is not None else None),
-             "steps": res.metadata.get("steps") if res is not None else None,
-             "failed_steps": res.metadata.get("failed_steps") if res is not None else None,
-             "quantities": res.quantities if res is not None else {},
-             "measures": measures_of(res, case, params) if res is not None else {},
-             "error": error}
+    entry = entry_of(res, case, params, error, time.perf_counter() - t0)
     if entry["status"] == "succeeded" and ck.exists():
         ck.unlink()
     return entry
+
+
+def entry_of(res, case: Case, params: dict, error: dict | None = None,
+             wall: float | None = None) -> dict:
+    """The stored entry of ``case``'s run: its overrides, status, cost and measures."""
+    if res is None:
+        return {"sets": params, "status": "failed", "wall_time_s": wall, "ndof": None,
+                "quantities": {}, "measures": {}, "error": error}
+    meta = res.metadata
+    return {"sets": params, "status": res.status, "wall_time_s": res.wall_time_s,
+            "ndof": res.ndof,
+            **{k: meta.get(k) for k in ("newton_iterations_per_step", "factorizations_per_step",
+                                        "steps", "failed_steps")},
+            "quantities": res.quantities, "measures": measures_of(res, case, params),
+            "error": error if error is not None else res.error}
 
 
 def refresh_measures(case: Case, entry: dict, h5: Path) -> dict:
@@ -541,7 +569,8 @@ def row_report(row: Row, entry: dict | None) -> dict:
     out = {"key": row.key, "label": row.label, "case": row.case, "unit": row.unit,
            "paper": row.paper, "where": row.where, "conditions": row.conditions,
            "goal": row.goal_text or None, "value": None, "difference": None, "meets_goal": None,
-           "evidence": {}, "status": entry["status"] if entry else "not run"}
+           "evidence": {}, "status": entry["status"] if entry else "not run",
+           "finding": FINDINGS.get(row.key)}
     if not entry:
         return out
     m = entry.get("measures", {})
@@ -587,7 +616,8 @@ def markdown(reports: dict[str, dict], quick: bool) -> str:
             continue
         lines += [f"## `{scene}`: {PAPERS[scene]}", "",
                   "| quantity | paper (where) | conditions | project | difference | goal "
-                  "| evidence | case |", "|---|---|---|---|---|---|---|---|"]
+                  "| evidence | case | measured about the gap |",
+                  "|---|---|---|---|---|---|---|---|---|"]
         for r in rep["rows"]:
             row = next(x for x in ROWS[scene] if x.key == r["key"])
             value = (_num(r["value"], r["unit"]) if r["value"] is not None else
@@ -599,7 +629,7 @@ def markdown(reports: dict[str, dict], quick: bool) -> str:
             ev = ", ".join(f"{k} {_num(v)}" for k, v in r["evidence"].items()) or "-"
             lines.append(f"| {r['label']} | {_paper_cell(row)} ({r['where']}) | "
                          f"{r['conditions']} | {value} | {diff} | {verdict} | {ev} | "
-                         f"`{r['case']}` |")
+                         f"`{r['case']}` | {r.get('finding') or '-'} |")
         lines += ["", "| case | what | status | unknowns | wall | Newton / step | command |",
                   "|---|---|---|---|---|---|---|"]
         for name, c in rep["cases"].items():
@@ -625,9 +655,10 @@ def scene_report(scene: str, store: dict) -> dict:
 
 
 def validate(scenes, names, quick: bool, out: Path, docs: Path | None, threads_n=None,
-             progress: bool = True) -> tuple[dict, bool]:
-    """Run what is not done yet of ``names`` (cases of ``scenes``), write the JSON and the
-    markdown; returns the reports and whether every case run succeeded."""
+             progress: bool = True, run: bool = True) -> tuple[dict, bool]:
+    """Run what is not done yet of ``names`` (cases of ``scenes``; nothing unless ``run``),
+    write the JSON and the markdown; returns the reports and whether every case run
+    succeeded."""
     runs = out / "runs"
     figures = (docs / "figures") if docs is not None else out
     figures.mkdir(parents=True, exist_ok=True)
@@ -651,11 +682,15 @@ def validate(scenes, names, quick: bool, out: Path, docs: Path | None, threads_n
                     case, {**store["cases"][twin], "same_run_as": twin},
                     runs / twin / "result.h5")
                 continue
+            if not run:
+                continue
             print(f"{case.name}: {case.command()}" + (" (quick)" if quick else ""),
                   file=sys.stderr)
             entry = run_case(case, quick, runs, threads_n, progress)
             ok = ok and entry["status"] == "succeeded"
-            store["cases"][case.name] = entry
+            # another process may have stored cases meanwhile: keep those it ran
+            store = {**store, "cases": {**_ran(_load(path).get("cases", {})),
+                                        **_ran(store["cases"]), case.name: entry}}
             path.write_text(json.dumps(_json_safe(scene_report(scene, store)), indent=1))
         reports[scene] = scene_report(scene, store)
         path.write_text(json.dumps(_json_safe(reports[scene]), indent=1))
@@ -686,6 +721,8 @@ def main(argv=None) -> int:
     p.add_argument("--docs", default="docs", help="where validation.md and figures/ go")
     p.add_argument("--threads", type=int, default=None, help="threads per run")
     p.add_argument("--list", action="store_true", help="print the cases and their commands")
+    p.add_argument("--report", action="store_true",
+                   help="write the report from the stored runs only (run nothing)")
     args = p.parse_args(argv)
 
     bad = [s for s in args.scenes if s not in SCENES]
@@ -713,7 +750,8 @@ def main(argv=None) -> int:
     out = Path(args.out or ("results/validation_quick" if args.quick else "results/validation"))
     docs = None if args.quick else Path(args.docs)
     t0 = time.perf_counter()
-    _, ok = validate(scenes, set(names), args.quick, out, docs, args.threads)
+    _, ok = validate(scenes, set(names), args.quick, out, docs, args.threads,
+                     run=not args.report)
     where = out if args.quick else docs
     print(f"wall time {time.perf_counter() - t0:.1f} s; report in {where}/", file=sys.stderr)
     return 0 if ok else 3

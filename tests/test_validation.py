@@ -96,6 +96,9 @@ def test_quick_runs_every_case_writes_the_report_and_resumes(tmp_path, monkeypat
 
     monkeypatch.setattr(v, "run_case", no_rerun)
     assert v.main(["--quick", "--out", str(tmp_path)]) == 0
+    (tmp_path / "validation.md").unlink()
+    assert v.main(["--quick", "--out", str(tmp_path), "--report"]) == 0
+    assert (tmp_path / "validation.md").read_text() == md
     again = _strict((tmp_path / "validation_robotic_fish.json").read_text())
     assert again["rows"] == fish["rows"]
 
