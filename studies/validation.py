@@ -106,6 +106,14 @@ def over_run(name: str, how: str) -> Measure:
     return measure
 
 
+def largest(name: str) -> Measure:
+    """The largest magnitude series ``name`` reached (also in a failed run's part)."""
+    def measure(res, params):
+        s = res.series.get(name)
+        return None if s is None or len(s) == 0 else float(np.max(np.abs(s)))
+    return measure
+
+
 def time_of_max(name: str) -> Measure:
     """Time at which series ``name`` is largest (after the initial state)."""
     def measure(res, params):
@@ -270,6 +278,7 @@ _TAIL_1HZ = {"experiment": 24.7, "simulation": 34.0}
 _TAIL_WHERE = "Sec. 3.2, text on Fig. 15 (the largest of the 1-25 Hz sweep)"
 _TAIL_COND = "head fixed, FC-3283, -500..+1500 V at 1 Hz; 3D prototype (float on top)"
 _STEADY = {"last_cycle_change": last_cycle_change()}
+_PAPER_W = {"last_cycle_change": last_cycle_change(), "largest_tail_m": largest("tail_z")}
 
 FISH_ROWS = (
     Row("tail_1hz_sine_3d", "tail-end amplitude at 1 Hz, sine", "fish_1hz_sine_3d",
@@ -281,7 +290,7 @@ FISH_ROWS = (
     Row("tail_1hz_sine_3d_paper_W", "tail-end amplitude at 1 Hz, sine, W = 0.0533 mm",
         "fish_1hz_sine_3d_paper_W", quantity("tail_amplitude"), "mm", 1e3, _TAIL_1HZ,
         _TAIL_WHERE, _TAIL_COND, "within 20 % of the experiment", within(24.7, 0.2),
-        evidence=_STEADY),
+        evidence=_PAPER_W),
     Row("tail_3hz_sine_3d", "tail-end amplitude at 3 Hz, sine", "fish_3hz_sine_3d",
         quantity("tail_amplitude"), "mm", 1e3, {},
         "Sec. 3.2, Fig. 14 (no value in the text: reported beside 1 Hz)",
@@ -295,7 +304,7 @@ FISH_ROWS = (
         _TAIL_COND + "; here the 2D section", evidence=_STEADY),
     Row("tail_1hz_sine_2d_paper_W", "tail-end amplitude at 1 Hz, sine, W = 0.0533 mm (2D)",
         "fish_1hz_sine_2d_paper_W", quantity("tail_amplitude"), "mm", 1e3, _TAIL_1HZ,
-        _TAIL_WHERE, _TAIL_COND + "; here the 2D section", evidence=_STEADY),
+        _TAIL_WHERE, _TAIL_COND + "; here the 2D section", evidence=_PAPER_W),
     Row("tail_1hz_square_2d", "tail-end amplitude at 1 Hz, square (2D section)",
         "fish_1hz_square_2d", quantity("tail_amplitude"), "mm", 1e3, _TAIL_1HZ, _TAIL_WHERE,
         _TAIL_COND + "; here the 2D section", evidence=_STEADY),
@@ -463,6 +472,14 @@ FINDINGS = {
         "muscles' phase pattern (Fig. 5)"),
     "tail_1hz_sine_2d": "2D section: a plate in cylindrical bending of the planform's mean "
                         "height; the 3D cases carry the comparison",
+    "tail_1hz_sine_3d_paper_W": "the 2D section with this W curls until Newton fails "
+                                "(tail_1hz_sine_2d_paper_W)",
+    **dict.fromkeys(
+        ["tail_1hz_sine_2d_paper_W"],
+        "Table 1's W = 0.0533 mm in Eq. 5 gives ten times the data sheet's free strain: the "
+        "tail passes the 0.5 mm run's amplitude within the ramp (largest_tail_m) and the "
+        "laminate curls until Newton fails; the scene's default W = 0.5 mm is the data "
+        "sheet's strain (docs/robotic_fish.md)"),
 }
 
 CASES = {c.name: c for c in FISH_CASES + EEL_CASES + PNEUNET_CASES}
