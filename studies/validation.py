@@ -278,7 +278,7 @@ _TAIL_1HZ = {"experiment": 24.7, "simulation": 34.0}
 _TAIL_WHERE = "Sec. 3.2, text on Fig. 15 (the largest of the 1-25 Hz sweep)"
 _TAIL_COND = "head fixed, FC-3283, -500..+1500 V at 1 Hz; 3D prototype (float on top)"
 _STEADY = {"last_cycle_change": last_cycle_change()}
-_PAPER_W = {"last_cycle_change": last_cycle_change(), "largest_tail_m": largest("tail_z")}
+_WITH_LARGEST = {"last_cycle_change": last_cycle_change(), "largest_tail_m": largest("tail_z")}
 
 FISH_ROWS = (
     Row("tail_1hz_sine_3d", "tail-end amplitude at 1 Hz, sine", "fish_1hz_sine_3d",
@@ -286,11 +286,11 @@ FISH_ROWS = (
         "within 20 % of the experiment", within(24.7, 0.2), evidence=_STEADY),
     Row("tail_1hz_square_3d", "tail-end amplitude at 1 Hz, square", "fish_1hz_square_3d",
         quantity("tail_amplitude"), "mm", 1e3, _TAIL_1HZ, _TAIL_WHERE, _TAIL_COND,
-        "within 20 % of the experiment", within(24.7, 0.2), evidence=_STEADY),
+        "within 20 % of the experiment", within(24.7, 0.2), evidence=_WITH_LARGEST),
     Row("tail_1hz_sine_3d_paper_W", "tail-end amplitude at 1 Hz, sine, W = 0.0533 mm",
         "fish_1hz_sine_3d_paper_W", quantity("tail_amplitude"), "mm", 1e3, _TAIL_1HZ,
         _TAIL_WHERE, _TAIL_COND, "within 20 % of the experiment", within(24.7, 0.2),
-        evidence=_PAPER_W),
+        evidence=_WITH_LARGEST),
     Row("tail_3hz_sine_3d", "tail-end amplitude at 3 Hz, sine", "fish_3hz_sine_3d",
         quantity("tail_amplitude"), "mm", 1e3, {},
         "Sec. 3.2, Fig. 14 (no value in the text: reported beside 1 Hz)",
@@ -304,10 +304,10 @@ FISH_ROWS = (
         _TAIL_COND + "; here the 2D section", evidence=_STEADY),
     Row("tail_1hz_sine_2d_paper_W", "tail-end amplitude at 1 Hz, sine, W = 0.0533 mm (2D)",
         "fish_1hz_sine_2d_paper_W", quantity("tail_amplitude"), "mm", 1e3, _TAIL_1HZ,
-        _TAIL_WHERE, _TAIL_COND + "; here the 2D section", evidence=_PAPER_W),
+        _TAIL_WHERE, _TAIL_COND + "; here the 2D section", evidence=_WITH_LARGEST),
     Row("tail_1hz_square_2d", "tail-end amplitude at 1 Hz, square (2D section)",
         "fish_1hz_square_2d", quantity("tail_amplitude"), "mm", 1e3, _TAIL_1HZ, _TAIL_WHERE,
-        _TAIL_COND + "; here the 2D section", evidence=_STEADY),
+        _TAIL_COND + "; here the 2D section", evidence=_WITH_LARGEST),
 )
 
 # -- Sayahkarajy & Witte 2024 -----------------------------------------------------
@@ -472,6 +472,10 @@ FINDINGS = {
         "muscles' phase pattern (Fig. 5)"),
     "tail_1hz_sine_2d": "2D section: a plate in cylindrical bending of the planform's mean "
                         "height; the 3D cases carry the comparison",
+    "tail_1hz_square_2d": "the square drive swinging over 5 ms: the driven cycles swing about "
+                          "1.3 times as far as the sine's (the square's fundamental is 4/pi "
+                          "of it), the fifth cycle grows, and Newton fails in it after many "
+                          "halved attempts (failed_steps); not steady, no amplitude",
     "tail_1hz_sine_3d_paper_W": "the 2D section with this W curls until Newton fails "
                                 "(tail_1hz_sine_2d_paper_W)",
     **dict.fromkeys(
