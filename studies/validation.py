@@ -87,14 +87,6 @@ def quantity(name: str) -> Measure:
     return measure
 
 
-def initial(name: str) -> Measure:
-    """Series ``name`` at the recorded initial state (after a static preload step)."""
-    def measure(res, params):
-        s = res.series.get(name)
-        return None if s is None or len(s) == 0 else float(s[0])
-    return measure
-
-
 def over_run(name: str, how: str) -> Measure:
     """``min``, ``max`` or ``median`` of series ``name`` over the steps after the initial
     state."""
