@@ -78,7 +78,7 @@ I1bar.  *Formulation*: pure displacement, Lagrange elements of order
 times the initial shear modulus 2 C1, Poisson's ratio 0.495).  Quadratic
 and cubic triangles do not lock at this ratio the way linear ones do (which
 stiffen without bound as kappa grows); measured on chamber2d at 50 kPa
-(``docs/pneunet.md``), the quadratic elements are 4.0 % stiffer than the
+(``docs/scenes/pneunet.md``), the quadratic elements are 4.0 % stiffer than the
 cubic ones on 0.5 mm at Poisson 0.495 against 2.4 % at 0.45 -- a mild
 volumetric stiffening -- and the default 1 mm mesh is 15 % (k = 2) / 5 %
 (k = 3) short of the converged corner rise, mostly from the re-entrant

@@ -34,7 +34,7 @@ whole voltage ramped in smoothly over ``ramp_cycles`` cycles.
 Thin layers (0.2 and 0.3 mm over 167 mm): one element layer per material
 through the thickness, stretched along the body (aspect ratio about 10 at
 level 0), with polynomial order ``order`` (default 2) resolving the bending.
-See ``docs/robotic_fish.md`` for the measurements behind this choice.
+See ``docs/scenes/robotic_fish.md`` for the measurements behind this choice.
 
 Quantities: ``thrust_mean`` (N, positive forward = tail to head = -x; mean
 over the last ``average_cycles`` full drive cycles), ``tail_amplitude`` (m,

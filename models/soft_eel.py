@@ -38,7 +38,7 @@ and be stretched by its antagonist.  ``calibration = "muscle_length"``
 attachment line shortens by 1 % of the segment.  ``"stroke"`` shortens it
 by lambda L_n = 11 % instead (the muscle then ends at a contraction of
 about 2 lambda: the reading of earlier versions, which bends the body into
-the channel wall, docs/soft_eel.md).  The result depends on the geometry
+the channel wall, docs/scenes/soft_eel.md).  The result depends on the geometry
 (lever arm, thickness, connectors), so it is recomputed for every geometry
 rather than copied (the paper's 10 kPa belongs to its own, undrawn,
 geometry and force units).
@@ -888,7 +888,7 @@ def accuracy_ladder(base: dict):
     The vacuum ladder: the eel over one activation cycle.
 
     In water no run with the stroke-calibrated muscles got through the first
-    cycle on the meshes this machine affords (docs/soft_eel.md), so the ladder
+    cycle on the meshes this machine affords (docs/scenes/soft_eel.md), so the ladder
     measures the robot's own discretisation: the body and tail driven over
     one cycle with smooth switching (``rise_fraction`` 0.25) and the muscles
     ramped in over it, order 2 and 3, body elements of 6, 3 and 1.5 mm, 80,
@@ -896,7 +896,7 @@ def accuracy_ladder(base: dict):
     marker A4's lateral amplitude over the cycle; errors against the finest
     rung, the observed order along the body element size at k = 2.  The
     muscles keep the ``stroke`` calibration the documented ladder was
-    measured with (docs/soft_eel.md; the default one moves the body eleven
+    measured with (docs/scenes/soft_eel.md; the default one moves the body eleven
     times less).
     """
     from workbench.ladder import LadderSpec
@@ -949,7 +949,7 @@ SCENE = Scene(name="soft_eel",
                       "self-propelled swimming, body-wave modes",
               config=Config, run=run, headline=headline,
               # a quarter cycle with smooth switching and a slow ramp: the sharper default
-              # activation stalls Newton within 3 steps on this mesh (docs/soft_eel.md)
+              # activation stalls Newton within 3 steps on this mesh (docs/scenes/soft_eel.md)
               coarse={"order": 2, "cycles": 0.25, "steps_per_cycle": 48, "body_h": 0.005,
                       "far_h": 0.04, "tank_length": 0.7, "head_distance": 0.1,
                       "ramp_cycles": 1.0, "rise_fraction": 0.25},

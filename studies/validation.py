@@ -233,7 +233,7 @@ def between(lo: float, hi: float) -> Callable[[float], bool]:
 # waveform of the displacement sweep (Fig. 15) is not stated: the force sweep
 # (Fig. 12) is square, the drive example (Fig. 5) a sine, so both are run.  W:
 # the paper's Table 1 value (0.0533 mm) and the scene's default (0.5 mm, the
-# data sheet's free strain; docs/robotic_fish.md) are both run.
+# data sheet's free strain; docs/scenes/robotic_fish.md) are both run.
 _FISH_QUICK = {"dim": 2, "fluid": False, "cycles": 1.5, "ramp_cycles": 0.5, "body_h": 0.004,
                "steps_per_cycle": 24, "max_dt": 0.05}
 # the square wave's switching in vacuum needs the finer step
@@ -455,7 +455,7 @@ FINDINGS = {
         "no reading of the tip point, the clamp, the mesh, the order, the bulk modulus or "
         "the depth closes the gap; the section passes through the paper's point with "
         "gravity scaled by 0.5-0.6: the model is about 1.7 times more compliant per unit "
-        "weight than the paper's (docs/pneunet.md, 'Validation: the sag under gravity')"),
+        "weight than the paper's (docs/scenes/pneunet.md, 'Validation: the sag under gravity')"),
     **dict.fromkeys(
         ["wavelength_imposed", "wavelength_fluid_imposed", "wavelength_with_tail_imposed"],
         "the paper's decomposition (fluid field) and the midline's agree (1.06, 1.10): the "
@@ -475,7 +475,7 @@ FINDINGS = {
         "Table 1's W = 0.0533 mm in Eq. 5 gives ten times the data sheet's free strain: the "
         "tail passes the 0.5 mm run's amplitude within the ramp (largest_tail_m) and the "
         "laminate curls until Newton fails; the scene's default W = 0.5 mm is the data "
-        "sheet's strain (docs/robotic_fish.md)"),
+        "sheet's strain (docs/scenes/robotic_fish.md)"),
 }
 
 CASES = {c.name: c for c in FISH_CASES + EEL_CASES + PNEUNET_CASES}

@@ -86,7 +86,7 @@ def test_a_contraction_the_muscle_has_at_rest_is_rejected():
 @pytest.mark.slow
 def test_robot_bends_both_ways_in_vacuum():
     # 160 steps per cycle: in vacuum nothing damps the tail, which whips at metres per
-    # second; at 40 steps per cycle Newton fails at T/4 (docs/soft_eel.md)
+    # second; at 40 steps per cycle Newton fails at T/4 (docs/scenes/soft_eel.md)
     cfg = make_config(se.Config, {"fluid": False, "cycles": 1.0, "steps_per_cycle": 160,
                                   "body_h": 0.005, "ramp_cycles": 1.0, "rise_fraction": 0.25})
     res = se.run(cfg)

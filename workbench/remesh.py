@@ -3,7 +3,7 @@
 An ALE mesh of fixed topology follows a solid only as far as the mesh
 extension can stretch the fluid cells: a body swinging across a channel
 squeezes the cells between it and the wall until the mesh map folds (the
-soft eel's tail, docs/soft_eel.md).  Remeshing makes the current
+soft eel's tail, docs/scenes/soft_eel.md).  Remeshing makes the current
 configuration the new reference:
 
 1. :func:`current_geometry` rebuilds the domain as it is now -- every
