@@ -191,9 +191,8 @@ GRAVITY_SOLVES = 500
 class Config:
     """Parameters of a PneuNets run (SI units)."""
 
-    variant: str = param("section2d", "", "chamber2d: the 2D single chamber; section2d: "
-                         "plane-strain section of the whole actuator; full3d: the actuator "
-                         "in 3D", choices=VARIANTS)
+    variant: str = param("section2d", "", "chamber2d: 2D single chamber; section2d: plane-strain "
+                         "section; full3d: the actuator in 3D", choices=VARIANTS)
     model: str = param("fsi", "", "fsi: the air inside, coupled; fem: the silicone only with "
                        "a uniform pressure on the cavity walls", choices=("fsi", "fem"))
     ramp_time: float = param(1.0, "s", "the inlet pressure rises linearly from 0 to "
@@ -205,16 +204,13 @@ class Config:
                              min=0.0, max=100.0)
     steps: int = param(20, "", "time steps over the ramp (the hold uses the same step)",
                        min=1, max=100000)
-    max_halvings: int = param(6, "", "a time step whose Newton solve fails is retried in "
-                              "halves, down to 1/2^max_halvings of the step (contact, "
-                              "large bulging); the shorter step is kept until it "
-                              "converges twice in a row", min=0, max=12)
+    max_halvings: int = param(6, "", "a failed time step is retried in halves, down to "
+                              "1/2^max_halvings of it (docs/parameters.md)", min=0, max=12)
     time_tolerance: float = time_tolerance_param()
     chambers: int = param(11, "", "number of chambers (section2d, full3d; chamber2d has "
                           "one)", min=2, max=11)
-    order: int = param(2, "", "polynomial order k of velocity and displacement (air "
-                       "pressure k-1); the geometry is curved to the same order (3 for "
-                       "accuracy: see the module docs on locking)", min=2, max=5)
+    order: int = param(2, "", "order k of velocity and displacement (air pressure k-1) and of the "
+                       "geometry (docs/parameters.md)", min=2, max=5)
     h: float = param(0.0, "m", "element size in the silicone; 0 takes 1 mm (2D) / 2 mm "
                      "(3D)", min=0.0, max=0.01)
     h_air: float = param(0.0, "m", "element size in the air; 0 takes 1 mm (2D) / 3 mm (3D)",
@@ -228,41 +224,28 @@ class Config:
     channel_roof: float = param(1 * MM, "m", "silicone over (and, in 3D, beside) the "
                                 "channel between chambers (assumption)", min=0.3 * MM,
                                 max=3 * MM)
-    contact: str = param("penalty", "", "contact between facing chamber walls: penalty "
-                         "(frictionless penalty contact) or monitor (no contact: the run "
-                         "stops with ContactRequired when walls touch)",
+    contact: str = param("penalty", "", "contact between facing chamber walls: penalty, or monitor "
+                         "(stop on touch) (docs/parameters.md)",
                          choices=("penalty", "monitor"))
     contact_penalty: float = param(30.0, "", "penalty stiffness in units of the silicone's "
                                    "shear modulus per element size, 2 C1 / h", min=0.1,
                                    max=1e4)
     channel_bridges: bool = param(True, "", "section2d: springs across the channel for the "
-                                  "silicone beside it that the section cuts away (see "
-                                  "bridge_stiffness); false leaves the chamber layer joined "
-                                  "to the base only at the two ends")
-    min_gap: float = param(0.0, "m", "contact=monitor: the run stops (ContactRequired) when "
-                           "two facing walls come closer than this; with penalty contact "
-                           "the limit is minus a fifth of the element size (a penetration "
-                           "the penalty should never allow)", min=-1e-3, max=1e-3)
-    extension: str = param("pseudo_solid", "", "mesh extension operator in the air (the "
-                           "free actuator's gravity sag turns its chambers by tens of "
-                           "degrees: a harmonic extension does not carry a rotation, the "
-                           "frame-indifferent pseudo-solid does)", choices=tuple(EXTENSIONS))
-    smagorinsky: float = param(0.1, "", "Smagorinsky constant C_s of an eddy viscosity "
-                               "(C_s h)^2 |S| for air flow the mesh does not resolve (the "
-                               "eleven-chamber section's channel jets, 14 m/s at 0.1 s: "
-                               "without it its first step fails); 0: none", min=0.0,
+                                  "cut-away silicone (docs/parameters.md)")
+    min_gap: float = param(0.0, "m", "contact=monitor: the least gap of facing walls before the "
+                           "run stops (docs/parameters.md)", min=-1e-3, max=1e-3)
+    extension: str = param("pseudo_solid", "", "mesh extension operator in the air "
+                           "(docs/parameters.md)", choices=tuple(EXTENSIONS))
+    smagorinsky: float = param(0.1, "", "Smagorinsky constant C_s of an eddy viscosity (C_s h)^2 "
+                               "|S|; 0: none (docs/parameters.md)", min=0.0,
                                max=1.0)
-    time_scheme: str = param("implicit_euler", "", "time discretisation (the ramp is slow "
-                             "against the air's and the silicone's dynamics: implicit Euler "
-                             "damps what the steps cannot resolve)",
+    time_scheme: str = param("implicit_euler", "", "time discretisation (docs/parameters.md)",
                              choices=("implicit_euler", "crank_nicolson",
                                       "shifted_crank_nicolson"))
     theta_shift: float = param(1.0, "1/s", "c of the shifted Crank-Nicolson scheme",
                                min=0.0)
-    solid_form: str = param("displacement", "", "the silicone's finite-element form: "
-                            "displacement, or hu_washizu (strain and stress as element "
-                            "fields: far fewer Newton iterations under the section's large "
-                            "rotations)",
+    solid_form: str = param("displacement", "", "the silicone's finite-element form: displacement "
+                            "or hu_washizu (docs/parameters.md)",
                             choices=("displacement", "hu_washizu"))
     newton_rtol: float = param(1e-8, "", "Newton tolerance: residual reduction per solve",
                                min=0.0, min_exclusive=True, max=1e-2)
@@ -274,10 +257,8 @@ class Config:
     newton_secant_pairs: int = secant_pairs_param()
     clamp: str = param("left_top", "", "section2d, full3d: which faces are fixed (readings of "
                        "the paper's clamp, module docs)", choices=CLAMPS)
-    symmetry: bool = param(True, "", "full3d: model the half z <= depth/2 with the "
-                           "mid-plane as a plane of symmetry (actuator, clamp, inlet, gravity "
-                           "and pressure are mirror-symmetric about it); false meshes the "
-                           "whole depth")
+    symmetry: bool = param(True, "", "full3d: model the half z <= depth/2 with a mirror plane; "
+                           "false: all (docs/parameters.md)")
     vtk: bool = param(False, "", "write fields to VTK (.vtu + .pvd) in the output directory")
     vtk_every: int = param(1, "", "write VTK every n-th time step", min=1)
 

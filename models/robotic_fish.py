@@ -103,9 +103,7 @@ class Config:
     d31: float = param(0.0, "m/V", "cross-fibre coefficient; 0 takes the field regime's",
                        min=-2e-9, max=0.0)
     electrode_distance: float = param(0.5e-3, "m", "electrode distance W in eps = d V / W "
-                                      "(0.5 mm: the MFC's interdigitated electrode pitch, "
-                                      "which reproduces the data sheet's free strain; the "
-                                      "paper's 0.0533 mm gives ten times that)",
+                                      "(docs/parameters.md)",
                                       min=1e-6, max=1e-2)
     fluid: bool = param(True, "", "false: the fish in vacuum (no fluid is assembled)")
     cycles: float = param(3.0, "", "drive cycles simulated", min=1.0, max=200.0)
@@ -114,17 +112,16 @@ class Config:
     ramp_cycles: float = param(1.0, "", "cycles over which the voltage is ramped in "
                                "smoothly, (1 - cos) / 2; 0 switches it on at once",
                                min=0.0, max=50.0)
-    steps_per_cycle: int = param(80, "", "time steps per drive cycle (80: fewer make the "
-                                 "thin laminate's Newton iterations balloon, 20 fail near "
-                                 "resonance)", min=4, max=10000)
-    max_halvings: int = param(0, "", "a step whose Newton solve fails, or whose error exceeds "
-                              "time_tolerance, is retried in halves, this many times", min=0,
+    steps_per_cycle: int = param(80, "", "time steps per drive cycle "
+                                 "(docs/parameters.md)", min=4, max=10000)
+    max_halvings: int = param(0, "", "times a step whose Newton solve or error check fails is "
+                              "retried in halves (docs/parameters.md)", min=0,
                               max=12)
     time_tolerance: float = time_tolerance_param()
     max_dt: float = param(5e-3, "s", "largest time step (bounds dt at low frequencies)",
                           min=0.0, min_exclusive=True, max=1.0)
-    order: int = param(2, "", "polynomial order k of velocity and displacement (pressure "
-                       "k-1); the geometry is curved to the same order", min=2, max=6)
+    order: int = param(2, "", "order k of velocity and displacement (pressure k-1) and of the "
+                       "curved geometry (docs/parameters.md)", min=2, max=6)
     level: int = param(0, "", "mesh refinement level: each level halves the element sizes "
                        "along the body and in the fluid", min=0, max=4)
     body_h: float = param(0.0, "m", "element size along the body at level 0; 0 takes 2 mm "
@@ -151,39 +148,30 @@ class Config:
     t_mfc: float = param(0.3e-3, "m", "thickness of each MFC plate", min=1e-5, max=5e-3)
     t_weight: float = param(2.5e-3, "m", "total thickness of the head with the steel "
                             "weight", min=1e-4, max=2e-2)
-    depth_2d: float = param(0.0, "m", "2D: depth the per-metre forces are multiplied by; 0 "
-                            "takes the planform's mean body height (area / length)",
+    depth_2d: float = param(0.0, "m", "2D: depth the per-metre forces are multiplied by; 0: mean "
+                            "body height (docs/parameters.md)",
                             min=0.0, max=10.0)
     time_scheme: str = param("shifted_crank_nicolson", "", "time discretisation",
                              choices=("implicit_euler", "crank_nicolson",
                                       "shifted_crank_nicolson"))
-    theta_shift: float = param(4.0, "1/s", "c of the shifted Crank-Nicolson scheme, "
-                               "theta = 1/2 + c dt (4: the laminate's stiff high modes "
-                               "lose about 1 - exp(-4c/f) of their amplitude per drive "
-                               "cycle, the driven bending mode about 40 c f dt^2)", min=0.0)
+    theta_shift: float = param(4.0, "1/s", "c of the shifted Crank-Nicolson scheme, theta = 1/2 + "
+                               "c dt (docs/parameters.md)", min=0.0)
     newton_rtol: float = param(1e-8, "", "Newton tolerance: residual reduction per solve",
                                min=0.0, min_exclusive=True, max=1e-2)
     newton_max_iterations: int = param(25, "", "Newton iteration limit per solve", min=1,
                                        max=1000)
-    extension: str = param("pseudo_solid", "", "mesh extension operator in the fluid (the "
-                           "pseudo-solid turns the cells at the tail tip with it; the "
-                           "harmonic ones shear them until they collapse)",
+    extension: str = param("pseudo_solid", "", "mesh extension operator in the fluid "
+                           "(docs/parameters.md)",
                            choices=tuple(EXTENSIONS))
-    smagorinsky: float = param(0.1, "", "Smagorinsky constant C_s of an eddy viscosity "
-                               "(C_s h)^2 |S| for the flow the mesh does not resolve at the "
-                               "tail (without it the 3 Hz run stops at t = 0.30 s); 0: none",
+    smagorinsky: float = param(0.1, "", "Smagorinsky constant C_s of an eddy viscosity (C_s h)^2 "
+                               "|S|; 0: none (docs/parameters.md)",
                                min=0.0, max=1.0)
-    newton_step_rtol: float = param(1e-8, "", "Newton tolerance of later time steps: "
-                                    "residual reduction from the extrapolated start (strict: "
-                                    "the actuation increment dominates the start residual of "
-                                    "this stiff laminate, and a loose tolerance leaves errors "
-                                    "the next step cannot recover from)",
+    newton_step_rtol: float = param(1e-8, "", "Newton tolerance of later time steps, from the "
+                                    "extrapolated start (docs/parameters.md)",
                                     min=0.0, min_exclusive=True, max=0.1)
     newton_secant_pairs: int = secant_pairs_param()
-    newton_step_reference: str = param("start", "", "what newton_step_rtol is relative to: "
-                                       "the residual of the extrapolated start, or of the "
-                                       "last time level at the new time (the step's own "
-                                       "change; workbench.newton.NewtonSettings)",
+    newton_step_reference: str = param("start", "", "what newton_step_rtol is relative to: start "
+                                       "or last level (docs/parameters.md)",
                                        choices=STEP_REFERENCES)
     newton_start: str = param("extrapolated", "", "where a later step's Newton iteration "
                               "starts: the extrapolated last two levels, or the last level",

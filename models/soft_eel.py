@@ -140,24 +140,21 @@ class Config:
                               "self-propelled iteration; positive = head first",
                               min=-0.5, max=0.5)
     frequency: float = param(0.9, "Hz", "activation frequency f = 1/T", min=0.05, max=10.0)
-    rise_fraction: float = param(0.05, "", "each muscle switch is smoothed over this "
-                                 "fraction of the period, (1 - cos) / 2; 0 is the sharp "
-                                 "square wave (assumption: the paper gives no rise time; a "
-                                 "pneumatic muscle needs one)", min=0.0, max=0.25)
+    rise_fraction: float = param(0.05, "", "fraction of the period a muscle switch is smoothed "
+                                 "over; 0: square wave (docs/parameters.md)", min=0.0, max=0.25)
     cycles: float = param(11.0, "", "activation cycles simulated", min=0.1, max=100.0)
     discard_cycles: float = param(5.0, "", "first cycles left out of the modal decomposition "
                                   "(clipped to cycles - 1)", min=0.0, max=99.0)
-    average_cycles: int = param(1, "", "last full cycles the mean axial force and the tail "
-                                "amplitude are taken over (the whole run if shorter)", min=1,
+    average_cycles: int = param(1, "", "last full cycles the mean axial force and tail amplitude "
+                                "are taken over (docs/parameters.md)", min=1,
                                 max=50)
     steps_per_cycle: int = param(60, "", "time steps per activation cycle", min=8, max=5000)
-    max_halvings: int = param(4, "", "a time step whose Newton solve fails is retried in "
-                              "halves, down to 1/2^max_halvings of the step; the shorter "
-                              "step is kept until it converges twice in a row", min=0,
+    max_halvings: int = param(4, "", "a failed time step is retried in halves, down to "
+                              "1/2^max_halvings of it (docs/parameters.md)", min=0,
                               max=12)
     time_tolerance: float = time_tolerance_param()
-    ramp_cycles: float = param(0.5, "", "cycles over which the inflow and the muscle forces "
-                               "are ramped in, (1 - cos) / 2; 0 switches them on at once",
+    ramp_cycles: float = param(0.5, "", "cycles over which inflow and muscle forces ramp in, "
+                               "(1 - cos) / 2; 0: at once",
                                min=0.0, max=20.0)
     speed_step: float = param(0.02, "m/s", "self-propelled: the first speed change and the "
                               "largest change per cycle", min=1e-4, max=0.5)
@@ -166,17 +163,12 @@ class Config:
     shallow_channel: bool = param(True, "", "add the shallow-channel drag -12 mu u / d^2")
     fluid: bool = param(True, "", "false: the robot in vacuum (no fluid is assembled)")
     muscle_force: float = param(40.0, "N", "pull of an active muscle", min=0.0, max=1e4)
-    body_height: float = param(0.06, "m", "height of the robot the 2D model stands for: the "
-                               "muscle force per metre depth is muscle_force / body_height "
-                               "and the reported force is per-depth times body_height "
-                               "(assumption)", min=1e-3, max=1.0)
+    body_height: float = param(0.06, "m", "height of the robot the 2D model stands for "
+                               "(docs/parameters.md)", min=1e-3, max=1.0)
     contraction: float = param(0.1, "", "muscle contraction lambda the modulus is calibrated "
                                "to", min=1e-3, max=0.5)
-    calibration: str = param("muscle_length", "", "what the contraction lambda fixes: the "
-                             "active muscle's length (1 - lambda) L_n, L_n = (1 + lambda_n/2) "
-                             "|AiAi+1| its nominal length (a McKibben muscle's contraction is "
-                             "relative to L_n; at rest it spans |AiAi+1|), or a shortening "
-                             "lambda L_n of the attachment line from rest (stroke)",
+    calibration: str = param("muscle_length", "", "what the contraction lambda fixes: the muscle's "
+                             "length, or a stroke (docs/parameters.md)",
                              choices=CALIBRATIONS)
     nominal_contraction: float = param(0.2, "", "lambda_n of the actuator nominal length "
                                        "(1 + lambda_n / 2) |AiAi+1|", min=0.0, max=1.0)
@@ -200,8 +192,8 @@ class Config:
     tank_length: float = param(1.0, "m", "channel length", min=0.2, max=10.0)
     tank_width: float = param(0.2, "m", "channel width W", min=0.05, max=2.0)
     head_distance: float = param(0.25, "m", "inlet to head (assumption)", min=0.02, max=5.0)
-    order: int = param(2, "", "polynomial order k of velocity and displacement (pressure "
-                       "k-1); the geometry is curved to the same order", min=2, max=5)
+    order: int = param(2, "", "order k of velocity and displacement (pressure k-1) and of the "
+                       "curved geometry (docs/parameters.md)", min=2, max=5)
     level: int = param(0, "", "mesh refinement level: each level halves the element sizes",
                        min=0, max=3)
     body_h: float = param(0.003, "m", "element size in the robot at level 0", min=2e-4,
@@ -225,24 +217,17 @@ class Config:
     newton_max_iterations: int = param(25, "", "Newton iteration limit per solve", min=1,
                                        max=1000)
     newton_secant_pairs: int = secant_pairs_param()
-    newton_step_reference: str = param("last_level", "", "what newton_step_rtol is relative "
-                                       "to: the residual of the last time level at the new "
-                                       "time (the step's own change), or of the extrapolated "
-                                       "start (workbench.newton.NewtonSettings; here 10-600 "
-                                       "times larger)", choices=STEP_REFERENCES)
-    extension: str = param("pseudo_solid", "", "mesh extension operator in the fluid (the "
-                           "pseudo-solid turns the cells at the tail tip with it; the "
-                           "harmonic ones shear them until they collapse)",
+    newton_step_reference: str = param("last_level", "", "what newton_step_rtol is relative to: "
+                                       "last level or start (docs/parameters.md)",
+                                       choices=STEP_REFERENCES)
+    extension: str = param("pseudo_solid", "", "mesh extension operator in the fluid "
+                           "(docs/parameters.md)",
                            choices=tuple(EXTENSIONS))
-    smagorinsky: float = param(0.1, "", "Smagorinsky constant C_s of an eddy viscosity "
-                               "(C_s h)^2 |S| for the flow the mesh does not resolve at the "
-                               "tips (without it and the pseudo-solid extension the default "
-                               "run stops at t = 0.73 s); 0: none (laminar)",
+    smagorinsky: float = param(0.1, "", "Smagorinsky constant C_s of an eddy viscosity (C_s h)^2 "
+                               "|S|; 0: none (docs/parameters.md)",
                                min=0.0, max=1.0)
-    remesh_below: float = param(0.8, "", "mesh the water (and the robot) afresh in the "
-                                "current configuration when the mesh map's det F falls "
-                                "below this in the water (workbench.remesh); 0: never, "
-                                "1: after every step", min=0.0, max=1.0)
+    remesh_below: float = param(0.8, "", "remesh when the mesh map's det F in the water falls "
+                                "below this; 0: never (docs/parameters.md)", min=0.0, max=1.0)
     vtk: bool = param(False, "", "write fields to VTK (.vtu + .pvd) in the output directory")
     vtk_every: int = param(10, "", "write VTK every n-th time step", min=1)
 

@@ -88,9 +88,8 @@ class Config:
     """Parameters of a Turek-Hron run."""
 
     case: str = param("FSI1", "", "benchmark case", choices=CASE_NAMES)
-    order: int = param(0, "", "velocity/displacement polynomial order k >= 2 (pressure "
-                       "k-1), the geometry curved to the same order; 0 selects the case "
-                       "default (2 for FSI2, 3 otherwise)", min=0, max=6)
+    order: int = param(0, "", "velocity/displacement order k >= 2 (pressure k-1); 0: the case "
+                       "default (docs/parameters.md)", min=0, max=6)
     level: int = param(0, "", "mesh refinement level (0 is the default mesh, each level "
                        "halves the element size)", min=0, max=4)
     dt: float = param(0.0, "s", "time step; 0 selects the case default", min=0.0)
@@ -101,9 +100,8 @@ class Config:
                                       "shifted_crank_nicolson"))
     theta_shift: float = param(1.0, "1/s", "c of the shifted Crank-Nicolson scheme, "
                                "theta = 1/2 + c dt", min=0.0)
-    extension: str = param("auto", "", "mesh extension operator in the fluid; auto selects "
-                           "the case default (harmonic_meshdep2 for FSI2 and FSI3, "
-                           "harmonic_meshdep otherwise)",
+    extension: str = param("auto", "", "mesh extension operator in the fluid; auto: the case "
+                           "default (docs/parameters.md)",
                            choices=("auto", *EXTENSIONS))
     newton_rtol: float = param(1e-8, "", "Newton tolerance of steady solves and first "
                                "steps: residual reduction", min=0.0, min_exclusive=True,

@@ -110,9 +110,8 @@ def param(default: Any, unit: str = "", doc: str = "", *, min: float | None = No
 
 def secant_pairs_param(default: int = 0) -> Any:
     """The scenes' ``newton_secant_pairs`` parameter (``NewtonSettings.secant_pairs``)."""
-    return param(default, "", "secant pairs that accelerate the iterations on a kept "
-                 "Jacobian (Anderson, workbench.newton.SecantHistory); 0: plain chord "
-                 "iterations", min=0, max=50)
+    return param(default, "", "secant pairs accelerating iterations on a kept Jacobian "
+                 "(Anderson); 0: plain chord iterations", min=0, max=50)
 
 
 def time_tolerance_param(default: float = 0.0) -> Any:
