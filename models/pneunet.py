@@ -2,144 +2,33 @@
 
 Maruthavanan, Seibel, Schlattmann (2021), Actuators 10(7), 163: eleven
 silicone chambers on a base with an inextensible paper layer, pressurised
-through an inlet tube above the first chamber; the chambers are connected
-by a flow channel.  The air is an incompressible laminar fluid inside the
-cavity network, coupled monolithically (ALE) to the silicone; the FEM
-baseline replaces the air by a uniform pressure on the cavity walls.
+through an inlet tube above the first chamber.  Axes (SI units): x along the
+actuator, y up (gravity -y), z the depth (3D).
 
-Axes (SI units): x along the actuator (first chamber at x = 0), y up
-(gravity -y), z the depth (3D).  Dimensions (mm): chambers 8 wide, 15 high,
-2 apart; side walls 1, top walls 2; base two 2 mm silicone layers with the
-0.1 mm paper between them (y = 2 mm); channel 2 x 2; inlet tube 2 wide
-(3D: 2 diameter) through the top wall of the first chamber.
+Variants (``variant``): ``chamber2d``, one chamber on its base, clamped at
+both outer edges; ``section2d`` (default), a plane-strain section through the
+channel (with springs across it, ``channel_bridges``); ``full3d``, the
+actuator in 3D (``symmetry``: the half depth).  ``clamp`` selects the fixed
+faces.  Models (``model``): ``fsi``, incompressible Navier-Stokes air
+(unknown p_dyn = p - P(t)) coupled monolithically (ALE) to the silicone;
+``fem``, the follower pressure P(t) on the cavity walls.  The inlet pressure
+is P(t) = peak_pressure min(t / ramp_time, 1).
 
-Variants (``variant``):
+Run: a static step under gravity, then the pressurisation from t = 0 to
+``ramp_time`` (+ ``hold_time``) in ``steps`` steps (``max_halvings``).
+Silicone: Yeoh with a volumetric term (``bulk_modulus``), order ``order``;
+paper: a :class:`workbench.materials.Membrane`; contact: ``contact`` with a
+:class:`workbench.contact.GapMonitor` that raises
+:class:`workbench.errors.ContactRequired`.
 
-* ``chamber2d`` -- the paper's 2D warm-up: one chamber on its base,
-  symmetric about its vertical axis, both outer edges of the solid (x = 0
-  and x = 8 mm, over the whole height) clamped, the inlet on the axis.  The
-  inlet tube cuts the top wall into two halves held by the side walls; the
-  "tip" is the free corner of the left half at the inlet (its rise is
-  ``tip_dy``), and ``wall_outward`` the mean displacement of the cavity
-  walls away from the cavity.
-* ``section2d`` (default) -- a plane-strain section of the whole actuator
-  through the channel.  *Assumption*: the channel runs along the bottom of
-  the chamber layer, on the base, through the side walls, under a 1 mm roof
-  (``channel_roof``) in the gaps between chambers.  In a plane section a
-  channel through all chambers separates the chamber layer from the base
-  except at the two ends (first chamber's left wall, last chamber's right
-  wall) -- in 3D the walls are joined to the base beside the channel.  The
-  section therefore bends more than the actuator; it is the 2D model of the
-  air path, not a substitute for ``full3d``.
-* ``full3d`` -- the actuator in 3D, depth 15 mm (``depth``, *assumption*),
-  chamber walls 1 mm on all four sides, the channel 2 x 2 mm on the
-  mid-plane with 1 mm walls around it between chambers, the inlet a 2 mm
-  cylinder.
-
-Fixed: the first chamber's left and top faces (the left face over the whole
-height, base included).  ``clamp`` selects other readings of the paper's
-"fixed at the left and top faces of the first chamber" (Sec. 2.5; Appendix
-A: "the side and top walls of the first chamber"): ``left_top`` (the
-default, as above), ``chamber_left_top`` (the left face above the base only,
-the chamber layer split from the base at y = 4 mm, and the top face),
-``left`` and ``chamber_left`` (the same without the top face), and
-``chamber_sides_top`` (the first chamber's left and right walls above the
-base, and its top face).  chamber2d keeps its own clamp.  The
-inlet is the upper end of the tube through the first chamber's top wall;
-the pressure P(t) = peak_pressure min(t / ramp_time, 1) is prescribed there
-(the air flows in freely).
-
-Models (``model``):
-
-* ``fsi``: air (density 1.204 kg/m^3, viscosity 1.81e-5 Pa s),
-  incompressible Navier-Stokes on the moving cavity mesh, no slip on the
-  walls (the velocity is one field over air and silicone), monolithic with
-  the silicone and the pseudo-solid mesh extension.  The air pressure is split
-  as p = P(t) + p_dyn: the uniform part P acts on the cavity walls as the
-  follower pressure of the FEM baseline -- exactly, because
-  int P cof(F) : grad w = oint P cof(F) N . w (the Piola identity holds for
-  the discrete mesh map too) -- and the unknown is p_dyn, with a do-nothing
-  inlet.  Solving for the full pressure instead (50 kPa carried by air
-  whose viscous and inertial terms are of order mPa) leaves the direct
-  solver a pressure it must resolve to 1e-8 relative to get the velocity
-  right; it does not (Newton stalls with spurious inlet velocities of
-  hundreds of m/s), while p_dyn is of the size of the flow itself.
-  ``dP_*`` = P - mean(P + p_dyn) = -mean(p_dyn).
-* ``fem``: silicone only (the cavities are holes, no fluid assembled), the
-  follower pressure P(t) on every cavity wall.
-
-Run: a static step under gravity (and P = 0), then the pressurisation from
-t = 0 to ``ramp_time`` (+ ``hold_time``) in ``steps`` implicit steps.
-
-Silicone (Elastosil M4601): Yeoh, C1 = 0.11 MPa, C2 = 0.02 MPa, C3 = 0,
-1130 kg/m^3, with the volumetric term kappa/2 (J - 1)^2 on the isochoric
-I1bar.  *Formulation*: pure displacement, Lagrange elements of order
-``order`` (default 2), bulk modulus ``bulk_modulus`` (default 22 MPa = 100
-times the initial shear modulus 2 C1, Poisson's ratio 0.495).  Quadratic
-and cubic triangles do not lock at this ratio the way linear ones do (which
-stiffen without bound as kappa grows); measured on chamber2d at 50 kPa
-(``docs/pneunet.md``), the quadratic elements are 4.0 % stiffer than the
-cubic ones on 0.5 mm at Poisson 0.495 against 2.4 % at 0.45 -- a mild
-volumetric stiffening -- and the default 1 mm mesh is 15 % (k = 2) / 5 %
-(k = 3) short of the converged corner rise, mostly from the re-entrant
-cavity corners.  ``order=3`` is the accurate choice; the default is the
-affordable one for the 11-chamber FSI runs on two cores.  A mixed u-p form
-would remove the volumetric stiffening; the core has no solid pressure
-field, and at 0.495 it is not needed.
-
-Paper layer (E = 6.5 GPa, nu = 0.2, 750 kg/m^3, 0.1 mm): a membrane on the
-internal interface between the two base layers
-(:class:`workbench.materials.Membrane`), not a meshed strip: meshing
-0.1 mm would need elements 20 to 40 times smaller than the rest of the base
-(in 3D, prohibitively many); as a membrane it carries its stretching
-stiffness (E t = 6.5e5 N/m, 250 times that of the whole base) and its mass,
-and leaves out only its own bending stiffness E t^3/12 (5e-4 N m), small
-against the bending stiffness of the base and the chamber walls around it.
-
-Contact between neighbouring chamber walls (``contact``): frictionless
-penalty contact (:class:`workbench.solid.PenaltyContact`; master the right
-face of chamber i -- the paper's source, the left walls of the gaps --,
-minion the left face of chamber i + 1), penalty ``contact_penalty`` times
-2 C1 / h, pairs searched at the start of every step.  A gap monitor
-(:class:`workbench.contact.GapMonitor`) watches every pair after every step
-and every converged part of a halved one: with ``contact=monitor`` (no
-contact forces) a run whose walls touch stops
-with :class:`workbench.errors.ContactRequired` naming the time, the step,
-the pair and the gap, with the partial result up to the last step before
-contact; with penalty contact it stops the same way if the penetration
-exceeds a fifth of an element (the penalty failed).  Steps whose Newton
-solve fails (contact switching, the walls' snap into contact) are retried in
-halves (``max_halvings``), and the shorter step is kept until it has converged
-twice in a row (:class:`workbench.timestepping.TimeLoop`).
-
-The section2d channel bridges: a plane section through the channel cuts the
-chamber layer off the base everywhere but at the two ends (a 2D path
-through all chambers separates the plane).  The silicone beside the channel
-(the side walls, over depth - 2 mm of the depth, and the channel's own side
-walls between the chambers) enters as springs across the channel
-(:class:`workbench.solid.Tie`, :func:`bridge_stiffness`); without them
-(``channel_bridges=false``) the chamber layer sags onto the base under its
-own weight (measured with three chambers: the walls touch during the
-gravity step) and bulges at a few hundred pascal.
-
-Quantities (at the peak pressure, t = ramp_time): ``tip_dx``, ``tip_dy``
-(m, tip displacement), ``tip_dx_gravity``, ``tip_dy_gravity`` (m, after the
-static gravity step), ``tip_top_dx_gravity``, ``tip_top_dy_gravity`` (m, the
-same for the other reading of the right-most tip, the top corner of the last
-chamber's free end, mid-depth in 3D; section2d and full3d), ``dP_ave_max``,
-``dP_first_max``, ``dP_last_max`` (Pa, largest values over the run of
-P_inlet minus the mean air pressure on all walls / the first chamber's
-walls / the last chamber's walls; 0 in the FEM baseline
-by construction), ``inlet_velocity_max`` (m/s, mean inflow velocity),
-``air_velocity_max`` (m/s, mean speed in the air), ``gap_min`` (m, the
-smallest wall gap, section2d and full3d), ``peak_pressure`` (Pa).  2D
-quantities are per unit depth where that matters (none of the above).
-Series: ``time``, ``inlet_pressure``, ``tip_dx``, ``tip_dy``, ``dP_ave``,
-``dP_first``, ``dP_last``, ``inlet_velocity``, ``air_velocity``, ``gap``,
-``wall_outward`` (m, the mean outward displacement of the cavity walls) and
-``volume_01`` ... (m^3, in 2D m^2: each chamber's volume in the current
-configuration, the half in the symmetric 3D model: the order in which the
-chambers inflate).
+Quantities (at t = ramp_time): ``tip_dx``, ``tip_dy``, ``tip_dx_gravity``,
+``tip_dy_gravity``, ``tip_top_dx_gravity``, ``tip_top_dy_gravity`` (m),
+``dP_ave_max``, ``dP_first_max``, ``dP_last_max`` (Pa), ``inlet_velocity_max``,
+``air_velocity_max`` (m/s), ``gap_min`` (m), ``peak_pressure`` (Pa).  Series:
+``time``, ``inlet_pressure``, ``tip_dx``, ``tip_dy``, ``dP_ave``, ``dP_first``,
+``dP_last``, ``inlet_velocity``, ``air_velocity``, ``gap``, ``wall_outward``,
+``volume_01`` ...  The geometry, the assumptions, the reasoning and the
+measurements: docs/model-notes.md and docs/pneunet.md.
 """
 
 from __future__ import annotations

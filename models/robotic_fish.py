@@ -12,29 +12,17 @@ vertical (body height); z lateral (the direction of the tail's beat).
   tapering from the head to the peduncle, then the caudal fin), in the
   590 x 133 x 440 mm tank, open (zero pressure, do-nothing) on top.
 * ``dim=2``: the section in the plane of motion (x, z): the laminate as a 2D
-  strip of the summed layer thicknesses in the 590 x 440 mm tank section.
-  2D meshes' second coordinate is the lateral z.  The laminate is a plate in
-  cylindrical bending (no strain along the height, the core's plane strain);
-  the MFC's 2D stiffness is chosen so that its fibre-direction modulus is the
-  plate modulus Ex / (1 - nu_xy nu_yx) and its active strain along x is
-  eps_x + nu_yx eps_y (the stress the cross-fibre free strain adds when the
-  height cannot contract).  There is no "top" in the plane of motion: the
-  zero-pressure opening is the tank wall behind the tail.  Forces are
-  computed per metre of depth and multiplied by ``depth_2d`` (default the
-  planform's mean body height, area / length), so ``thrust_mean`` is in N;
-  ``thrust_mean_per_depth`` is the per-metre value.
+  strip of the summed layer thicknesses (a plate in cylindrical bending) in
+  the 590 x 440 mm tank section.  Forces per metre of depth are multiplied by
+  ``depth_2d`` (default the planform's mean body height), so ``thrust_mean``
+  is in N.
 
 Actuation: each MFC plate carries the active Green-Lagrange strain
-diag(d33, d31) V / W (3D: diag(d33, d31, 0) V / W) of its drive voltage V(t),
-plate ``mfc_a`` (+z side) V_a = V_mid + V_amp s(t), plate ``mfc_b`` (-z side)
-V_b = V_mid - V_amp s(t) with s = sin(2 pi f t) or its sign (square wave),
-V_mid and V_amp from ``voltage_min``/``voltage_max`` (-500 / +1500 V), the
-whole voltage ramped in smoothly over ``ramp_cycles`` cycles.
-
-Thin layers (0.2 and 0.3 mm over 167 mm): one element layer per material
-through the thickness, stretched along the body (aspect ratio about 10 at
-level 0), with polynomial order ``order`` (default 2) resolving the bending.
-See ``docs/robotic_fish.md`` for the measurements behind this choice.
+diag(d33, d31) V / W of its drive voltage V(t), the plates driven in
+antiphase by a sine or square wave between ``voltage_min`` and
+``voltage_max``, ramped in over ``ramp_cycles`` cycles.  Thin layers: one
+element layer per material through the thickness, order ``order``.  The
+reasoning and measurements: docs/model-notes.md and docs/robotic_fish.md.
 
 Quantities: ``thrust_mean`` (N, positive forward = tail to head = -x; mean
 over the last ``average_cycles`` full drive cycles), ``tail_amplitude`` (m,

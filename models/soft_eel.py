@@ -2,112 +2,34 @@
 
 The robot in the horizontal plane of a shallow water channel, in the robot's
 frame: the water enters at the inlet in front of the head with the swimming
-speed and leaves through the developed-flow outlet behind the tail.
+speed and leaves through the developed-flow outlet behind the tail.  Axes (SI
+units): x along the channel (inlet at x = 0, tail downstream), y lateral.
 
-Axes (SI units): x along the channel (inlet at x = 0, head towards the inlet,
-tail downstream), y lateral (the channel's width, centreline y = 0).
+Robot: one soft solid (plane strain), a backbone A1 ... A7 of six segments
+and an inactive tail, connector bars at every Ai, the head connector's front
+face clamped.  Muscles: on each side of each segment a McKibben muscle
+(:class:`workbench.solid.PairForce` of ``muscle_force`` / ``body_height``),
+switched by a square wave travelling head to tail, sides in antiphase.  The
+elastic modulus (``youngs_modulus = 0``) is calibrated to the contraction
+``contraction`` as the paper did (:func:`calibrate_modulus`, ``calibration``).
+Fluid: water with the shallow-channel drag (``shallow_channel``), the
+developed channel profile at the inlet, do-nothing outlet, no-slip walls.
+Modes (``mode``): ``imposed`` swimming speed ``swim_speed``, or
+``self_propelled`` (the speed that makes the mean axial force vanish, updated
+every cycle, :class:`SpeedControl`).  Remeshing below ``remesh_below``
+(:mod:`workbench.remesh`).
 
-Robot (one soft solid, plane strain, density of water): a backbone of
-thickness ``backbone_thickness`` from the head connector A1 through A7 (six
-segments of ``segment_length``) and on into the inactive tail of
-``tail_length``; at every connector point Ai a connector bar across the
-backbone reaching ``connector_half_width`` to either side (*assumption*: bars
-``connector_width`` long in x, ``connector_stiffness`` times stiffer than the
-backbone, standing in for the rigid connectors).  The outer
-``attachment_length`` of each bar end is the attachment region Li (left,
-+y) or Ri (right, -y) of the muscles.  The head connector's front face is
-clamped: that suppresses the robot's rigid-body motion.
-
-Muscles: on each side of each segment i a McKibben muscle between the
-attachment regions of Ai and Ai+1, a :class:`workbench.solid.PairForce` of
-``muscle_force`` / ``body_height`` (N per metre of depth: the 2D robot spans
-``body_height``, *assumption*) along the current line between the two
-regions, switched by a square wave: the left muscle of segment i is active
-while sin(2 pi (f t - (i - 1)/6)) > 0, the right one while it is < 0 (a wave
-travelling head to tail, T/6 per segment, sides in antiphase).
-
-Elastic modulus: ``youngs_modulus = 0`` (default) calibrates it as the paper
-did: a static, linear-elastic solve of the robot alone (head clamped) under
-one muscle's force gives the modulus at which the muscle stops at the
-contraction ``contraction`` (lambda = 0.1) (:func:`calibrate_modulus`).  A
-McKibben muscle's contraction is relative to its nominal (unpressurised)
-length L_n = (1 + ``nominal_contraction``/2) |AiAi+1| = 1.1 |AiAi+1|; at
-rest it spans |AiAi+1|, contracted by 1/11 already, so that it can shorten
-and be stretched by its antagonist.  ``calibration = "muscle_length"``
-(default) stops the active muscle at (1 - lambda) L_n = 0.99 |AiAi+1|: the
-attachment line shortens by 1 % of the segment.  ``"stroke"`` shortens it
-by lambda L_n = 11 % instead (the muscle then ends at a contraction of
-about 2 lambda: the reading of earlier versions, which bends the body into
-the channel wall, docs/soft_eel.md).  The result depends on the geometry
-(lever arm, thickness, connectors), so it is recomputed for every geometry
-rather than copied (the paper's 10 kPa belongs to its own, undrawn,
-geometry and force units).
-
-Fluid: water, Navier-Stokes in the plane with the shallow-channel drag
--12 mu u / d^2 (``shallow_channel``, depth ``water_depth``; the core's
-:func:`workbench.fluid.shallow_channel_friction`).  Inlet: the developed
-profile of that channel, u(y) = U (1 - cosh(y/delta) / cosh(W/(2 delta)))
-normalised to the swimming speed U on the centreline, delta = d / sqrt(12)
-(the gap-averaged channel's wall layer; smooth at the no-slip walls);
-outlet: do-nothing (developed flow); side walls: no slip.
-
-Modes (``mode``):
-
-* ``imposed``: the swimming speed ``swim_speed`` (default 28 mm/s) is
-  imposed (ramped in over ``ramp_cycles``).
-* ``self_propelled``: the swimming speed is the unknown that makes the mean
-  axial force on the robot vanish.  One continuous run: the first cycle at
-  ``swim_speed``, then after every full cycle the speed is updated by a
-  secant step on (speed, cycle-mean axial force) of the last two cycles
-  where the force falls with the speed (the drag grows with it); where it
-  does not -- the transient, a difference within the cycle-to-cycle
-  scatter, or an unchanged speed -- the last such slope is kept (a chord
-  step), and before there is one (the first steps) the step is
-  ``speed_step`` in the direction of the net force.  Each new speed is
-  blended in over the first quarter of the next cycle and limited to
-  ``speed_step`` per cycle; a run resumed from a checkpoint replays the
-  recorded cycles (:meth:`SpeedControl.follow`).  The cost is that of one
-  imposed run of the same length; the result is the speed of the last
-  cycle, with the force it left (``mean_axial_force``), the last update
-  (``swim_speed_change``) and the standard deviation of the cycles' speeds
-  after ``discard_cycles`` (``swim_speed_spread``) as the measures of
-  convergence.
-
-Remeshing: the tail's swing towards the channel wall squeezes the water's
-cells until a mesh of fixed topology folds.  After every step whose smallest
-det F in the water is below ``remesh_below`` the run goes on with a mesh of
-the current configuration (:mod:`workbench.remesh`): velocity and pressure
-are projected onto it, the robot's materials carry its stress-free state
-(:class:`~workbench.materials.Predeformed`), and the markers and midline
-points are followed onto it, so the series stay displacements from the
-stress-free positions.
-
-Quantities: ``swim_speed`` (m/s, imposed or found; positive = head first),
-``mean_axial_force`` (N, the fluid force on the robot in the swimming
-direction -x, i.e. thrust minus drag, over the last ``average_cycles``;
-times ``body_height``) and ``mean_axial_force_per_depth`` (N/m),
-``tail_amplitude`` (m, half the peak-to-peak lateral tail-tip
-displacement over the last ``average_cycles``), ``wavelength_ratio`` and
-``wavelength_ratio_with_tail`` (the travelling wave's wavelength over the
-body length A1 ... A7, resp. over body plus tail, from the markers' phases
-of the modal reconstruction on the midline's velocity, :func:`wave_quantities`),
-``wavelength_ratio_fluid`` and ``wavelength_ratio_fluid_with_tail`` (the same on
-the fluid's lateral velocity field at fixed places, as the paper decomposes it,
-Sec. 2.5), ``youngs_modulus``
-(Pa, calibrated or given), ``swim_speed_change``, ``swim_speed_spread``
-(m/s, self-propelled; None when imposed or fewer than two cycles are left
-after the discarded ones).
-
-Series: ``time``, ``y_A1`` ... ``y_A7``, ``y_tail`` (lateral displacement of
-the markers, m), ``x_tail``, ``axial_force`` (N per metre depth, +x),
-``lateral_force``, ``swim_speed``, ``det_F_min`` (the smallest det F of
-the fluid's mesh map: how close the mesh is to folding), ``act_L1`` ...
-``act_R6`` (the activations), ``vlat_00`` ... (lateral velocity at the midline sample
-points :func:`midline_points`, the snapshots of the modal decomposition) and
-``vfld_0000`` ... (the fluid's lateral velocity at the fixed grid points
-:func:`field_points`, NaN where the robot is).
-:func:`markers_at` resamples the markers at ``sample_rate`` (200 Hz, the
-motion capture's rate).
+Quantities: ``swim_speed``, ``mean_axial_force`` (N) and
+``mean_axial_force_per_depth`` (N/m), ``tail_amplitude`` (m),
+``wavelength_ratio``, ``wavelength_ratio_with_tail``, ``wavelength_ratio_fluid``,
+``wavelength_ratio_fluid_with_tail`` (:func:`wave_quantities`),
+``youngs_modulus`` (Pa), ``swim_speed_change``, ``swim_speed_spread`` (m/s).
+Series: ``time``, ``y_A1`` ... ``y_A7``, ``y_tail``, ``x_tail``, ``axial_force``,
+``lateral_force``, ``swim_speed``, ``det_F_min``, ``act_L1`` ... ``act_R6``,
+``vlat_00`` ... (:func:`midline_points`), ``vfld_0000`` ... (:func:`field_points`);
+:func:`markers_at` resamples the markers.  The definitions in full, the
+assumptions, the reasoning and the measurements: docs/model-notes.md and
+docs/soft_eel.md.
 """
 
 from __future__ import annotations

@@ -36,73 +36,29 @@ class NewtonSettings:
     """Tolerances, damping and the Jacobian-reuse policy.
 
     Converged when the residual (over free dofs) is below
-    ``max(atol, rtol * r0)``, ``r0`` the residual at the start of the solve.
-    Time steps use ``step_rtol`` instead: their start is extrapolated from
-    the last two levels, so ``r0`` measures the extrapolation error, O(dt^2),
-    and a reduction by ``step_rtol`` puts the iteration error well below the
-    scheme's own truncation error, O(dt^3).  A correction below ``utol``
-    times the iterate is round-off: the solve stops there (stiff, nearly
-    incompressible solids reach that floor above ``rtol``).  For the same
-    reason no solve is asked to go below ``floor_rtol`` times the largest
-    start residual this solver has seen: a time step whose extrapolated
-    start is already nearly exact (a stiff laminate at the turning point of
-    its swing) would otherwise be asked for a reduction below the residual's
-    round-off.  And a solve whose line search finds no acceptable step after
-    it has reduced the residual by ``stall_rtol`` or more has reached its
-    round-off floor above ``rtol`` (a first step under a tiny load: the
-    residual is the noise of terms many orders larger): it stops there, at
-    the last accepted iterate, instead of failing.  1e-6: the eel's first
-    step at 640 steps per cycle (the muscles ramped in from zero) stalls at
-    2e-10 from 1.4e-3, a reduction of 1.7e-7, on fresh Jacobians too; that
-    is still a hundred times below the tolerance later steps are held to
-    (``step_rtol``).
+    ``max(atol, rtol * r0)``, ``r0`` the residual at the start of the solve;
+    time steps use ``step_rtol`` instead, relative to ``step_reference``:
+    ``"start"`` (default), the residual of the step's (extrapolated) start, or
+    ``"last_level"``, that of the last time level at the new time (passed in
+    by :meth:`~workbench.problem.MonolithicProblem.begin_step`).  ``start``
+    says where a later step's iteration starts: ``"extrapolated"`` (default),
+    from the last two levels, or ``"last_level"``.  No target is below
+    ``floor_rtol`` times the largest start residual the solver has seen; a
+    solve also stops at a correction below ``utol`` times the iterate, or at
+    the last accepted iterate when its line search stalls after reducing the
+    residual by ``stall_rtol``.
 
-    ``step_reference`` says what ``step_rtol`` is relative to: ``"start"``
-    (default), the residual of the step's (extrapolated) start, as above; or
-    ``"last_level"``, the residual of the last time level at the new time --
-    the size of the step's own change -- passed in by the caller
-    (:meth:`~workbench.problem.MonolithicProblem.begin_step`).  Where the
-    extrapolation is poor the two differ by orders: on the soft eel, whose
-    muscles switch within two steps, the extrapolated start's residual is
-    10-600 times the last level's, so relative to it a step ended with
-    residuals of 0.1-7 against 1.5 for the whole first step, barely
-    converged; relative to the last level it ends at 1e-4 to 2e-2.
-
-    ``start`` says where a later step's iteration starts: ``"extrapolated"``
-    (default), the linear extrapolation of the last two levels, or
-    ``"last_level"``, the last level itself (a thin strip turning through
-    large angles, whose linear extrapolation stretches it, starts better
-    there).
-
-    Steps are controlled by the affine-invariant natural monotonicity test:
-    a step ``x - omega du`` is accepted when the simplified correction
-    ``|J^{-1} R(x - omega du)|`` is smaller than ``(1 - omega/4) |du|``; the
-    residual norm itself is not a usable merit function for slender
-    structures, whose membrane residual grows quadratically along a perfectly
-    good Newton step.  A failing test halves ``omega`` (down to
-    ``min_damping``).  With ``reuse`` the factorised Jacobian is kept across
-    iterations and solves and refreshed when the test fails on an old
-    Jacobian, or by the refresh rule ``refresh``:
-
-    * ``"cost"`` (default): from the contraction ``theta = |du_next| / |du|``
-      the iterations still needed with the kept factorisation are predicted,
-      ``log(target / r) / log(theta)``; the refresh is taken when the kept
-      factorisation would cost more than a refresh followed by two
-      iterations, a refresh (assembly plus factorisation) costing
-      ``refresh_cost`` iterations (residual plus solve).  Where a refresh
-      costs ten iterations this keeps Jacobians contracting by up to about
-      0.45, where it costs two only those below about 0.05.
-    * ``"rate"``: refresh when ``theta`` exceeds ``slow_rate``.
-
-    ``refresh_cost`` is a fixed number so that a run takes the same iteration
-    path on every machine and under any load: the same residuals, the same
-    refreshes, the same outcome.  The default, 20, is the cost measured on the
-    Turek-Hron FSI3 Jacobian (k = 3, 54k unknowns, MKL PARDISO: a refresh of
-    0.78 s against 0.041 s per iteration); a run reports its own measured
-    ratio as ``refresh_cost_measured``.  ``refresh_cost=None`` uses the
-    measured seconds (running means) instead: adaptive, but the iteration
-    path, and next to a failure the outcome, then depends on the machine's
-    load.
+    Steps ``x - omega du`` are damped by the natural monotonicity test,
+    ``omega`` halved down to ``min_damping``.  With ``reuse`` the factorised
+    Jacobian is kept and refreshed when the test fails on an old Jacobian or
+    by the rule ``refresh``: ``"cost"`` (default), when the predicted
+    iterations cost more than a refresh (``refresh_cost`` iterations; ``None``
+    uses the measured seconds) and two iterations; ``"rate"``, when the
+    contraction exceeds ``slow_rate``.  ``secant_pairs`` accelerate the
+    iterations on a kept Jacobian (:class:`SecantHistory`).  Raises
+    :class:`~workbench.errors.InputError` on an unknown ``refresh``,
+    ``step_reference`` or ``start``.  The reasons for the defaults and the
+    measurements behind them: docs/model-notes.md.
     """
 
     rtol: float = 1e-8

@@ -264,23 +264,16 @@ class MonolithicProblem:
         The run stops with :class:`DegenerateMesh` when det(I + grad d) in the
         fluid falls below this value.
     realcompile:
-        Compile the integrands to C++ (:mod:`workbench.compiling`): several
-        times faster residuals and Jacobians for a compilation when the
-        problem is built.  ``None`` (default) decides by the work expected,
-        ``expected_solves`` linear solves of ``ndof`` unknowns
-        (:func:`workbench.compiling.wanted`).
+        Compile the integrands to C++ (:mod:`workbench.compiling`); ``None``
+        (default) decides by the work expected (:func:`workbench.compiling.wanted`).
     expected_solves:
-        Newton iterations the run is expected to take in all (steps times
-        iterations per step); only used when ``realcompile`` is ``None``.
+        Newton iterations the run is expected to take in all; only used when
+        ``realcompile`` is ``None``.
     solid_form:
         ``"displacement"`` (default): the elastic energy W(F(d)).
-        ``"hu_washizu"``: strain and stress as fields
-        of their own (see the module docs), ``W(E) + S : (E(d) - E)``.  The
-        Newton iteration then updates the stress from the linearised strain:
-        a finite rotation of a slender body, linearised, no longer stretches
-        it in the next residual, so large rotations per step converge in a
-        few iterations.  The element fields are condensed out of the
-        factorised system.
+        ``"hu_washizu"``: strain and stress as element fields of their own,
+        ``W(E) + S : (E(d) - E)``, condensed out of the factorised system
+        (see the module docs; the reasons: docs/model-notes.md).
     """
 
     SOLID_FORMS = ("displacement", "hu_washizu")

@@ -144,41 +144,25 @@ class TimeLoop:
         Time scheme name (:data:`SCHEMES`) and the shift c of the shifted
         Crank-Nicolson scheme.
     max_halvings:
-        Step control after a Newton divergence: a step (or sub-step) whose
-        Newton solve diverges is taken again from its start at half its
-        length, down to dt / 2**max_halvings; 0 (the default) raises at
-        once.  The shorter sub-step is kept, also into the next full
-        steps, until :data:`GROW_AFTER` sub-steps in a row have converged
-        at it; then the next sub-step is twice as long (where it still ends
-        on the grid of the longer sub-steps, so every full step is met
-        exactly).  A longer sub-step that diverges again doubles the number
-        of converged ones asked for before the next try (up to
-        :data:`GROW_AFTER_MAX`); so does one that fails within its first
-        :data:`GROW_AFTER` sub-steps (measured on the eleven-chamber 3D
-        PneuNets actuator past 30 kPa: each of ten longer sub-steps converged
-        once, with 10-15 factorisations, and failed at the next).  Retrying
-        every full step first at dt and
-        then in recursive halves would pay for the same failed attempts at
-        every step of a stretch that needs the shorter sub-step (the
-        PneuNets actuator's chambers under a rising pressure: about one
-        failed attempt per converged sub-step).  Quantities are recorded at
-        the full steps only; ``log.substeps`` counts the sub-steps shorter
-        than dt, ``log.failed_steps`` the attempts that diverged.
+        Step control after a Newton divergence: the step (or sub-step) is
+        taken again from its start at half its length, down to
+        dt / 2**max_halvings; 0 (the default) raises at once.  The shorter
+        sub-step is kept until :data:`GROW_AFTER` sub-steps in a row have
+        converged at it (more after a longer one failed, up to
+        :data:`GROW_AFTER_MAX`), then doubles where it still ends on the grid
+        of the longer sub-steps.  Quantities are recorded at the full steps
+        only; ``log.substeps`` counts the sub-steps shorter than dt,
+        ``log.failed_steps`` the attempts that diverged.
     tolerance:
-        Local error control (0: off).  After every converged (sub-)step the
-        local error of the velocity and the displacement is estimated from
-        the difference between the step's solution and the extrapolation of
-        the last accepted states (:func:`local_error`); a step whose
-        estimate exceeds ``tolerance`` is taken again at half its length
-        (down to dt / 2**max_halvings, where it is accepted and counted in
-        ``log.tolerance_exceeded``), and the sub-step doubles again after
-        :data:`GROW_AFTER` steps in a row whose estimate is below
+        Local error control (0: off).  A (sub-)step whose estimated local
+        error of velocity and displacement (:func:`local_error`) exceeds
+        ``tolerance`` is taken again at half its length (down to
+        dt / 2**max_halvings, where it is accepted and counted in
+        ``log.tolerance_exceeded``); the sub-step doubles again after
+        :data:`GROW_AFTER` steps in a row below
         ``tolerance`` / 2**(p+1) / :data:`GROW_SAFETY` (p the scheme's
-        order).  ``dt`` is the longest step and the recording interval; the
-        sub-steps are powers of two shorter, so the drive's events on the
-        grid of ``dt`` are met exactly and the Jacobian is refreshed only
-        when the sub-step changes.  A run starts at the shortest sub-step
-        (its first steps have no history to estimate from).
+        order).  ``dt`` is the longest step and the recording interval.
+        The reasoning and measurements: docs/model-notes.md.
     """
 
     dt: float
