@@ -1,7 +1,8 @@
 """The workbench's scenes.  ``SCENES`` maps each scene name to its :class:`workbench.scene.Scene`.
 
 Adding a scene: write ``models/<name>.py`` exposing ``SCENE`` and add its
-module name to ``_MODULES``.
+module name to ``_MODULES``.  The core finds the scenes through :func:`scenes`, the
+``fsi_workbench.scenes`` entry point (:func:`workbench.scene.scenes`).
 """
 
 from __future__ import annotations
@@ -33,6 +34,11 @@ def __getattr__(name: str):
             _SCENES = _load()
         return _SCENES
     raise AttributeError(f"module 'models' has no attribute {name!r}")
+
+
+def scenes() -> dict[str, Scene]:
+    """``SCENES``: the scene provider of the ``fsi_workbench.scenes`` entry point."""
+    return __getattr__("SCENES")
 
 
 def get_scene(name: str) -> Scene:

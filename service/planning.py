@@ -37,16 +37,16 @@ class RequestError(Exception):
 
 
 def scenes() -> dict:
-    """The registered scenes (``models.SCENES``), loaded on first use."""
-    from models import SCENES
+    """The registered scenes (:func:`workbench.scene.scenes`), loaded on first use."""
+    from workbench.scene import scenes as registered
 
-    return SCENES
+    return registered()
 
 
 def find_scene(name: str):
     """The scene called ``name``; :class:`RequestError` at ``scene`` otherwise."""
-    from models import get_scene
     from workbench.errors import InputError
+    from workbench.scene import get_scene
 
     try:
         return get_scene(name)

@@ -63,9 +63,9 @@ def execute(scene_name: str, params: dict[str, Any], result_file: Path,
     ``ndof``.  Exceptions of the solver are turned into a failed outcome;
     :class:`workbench.errors.Cancelled` into a cancelled one.
     """
-    from models import get_scene
     from workbench.errors import Cancelled, NumericalError
     from workbench.runner import checkpointing
+    from workbench.scene import get_scene
 
     start = time.perf_counter()
     result = None

@@ -2,7 +2,8 @@
 
 The core knows nothing of particular scenes: it offers materials, fluid and
 solid forms, mesh extensions, the monolithic problem, Newton, time stepping,
-quantities and I/O.  Scenes live in :mod:`models`.
+quantities and I/O.  Scenes live in :mod:`models`, which the core finds as a
+plugin (:func:`workbench.scene.scenes`) and never imports.
 """
 
 import os

@@ -2,7 +2,8 @@
 
 Exit codes: 0 success, 2 bad input (a one-line message naming the parameter,
 the value and what is allowed), 3 numerical failure (``"status": "failed"``
-and the reason in the JSON).
+and the reason in the JSON).  The scenes are those of the registry,
+:func:`workbench.scene.scenes`.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from pathlib import Path
 from .errors import InputError, NumericalError
 from .parallel import threads
 from .progress import TimeBar
+from .scene import get_scene, scenes
 
 EXIT_OK, EXIT_INPUT, EXIT_NUMERICAL = 0, 2, 3
 #: Exit code of a run stopped by SIGINT or SIGTERM (128 + SIGINT, the shell's convention).
@@ -25,18 +27,6 @@ EXIT_INTERRUPTED = 130
 
 def _raise_interrupt(signum, frame):
     raise KeyboardInterrupt
-
-
-def _scenes():
-    from models import SCENES  # the scenes are the application's, not the core's
-
-    return SCENES
-
-
-def _scene(name: str):
-    from models import get_scene
-
-    return get_scene(name)
 
 
 def parse_sets(items: list[str]) -> dict[str, str]:
@@ -95,17 +85,17 @@ def print_quantities(result, out=sys.stdout) -> None:
 
 
 def cmd_scenes(args) -> int:
-    scenes = _scenes()
+    known = scenes()
     if args.json:
-        print(json.dumps([{"name": s.name, "summary": s.summary} for s in scenes.values()]))
+        print(json.dumps([{"name": s.name, "summary": s.summary} for s in known.values()]))
     else:
-        for s in scenes.values():
+        for s in known.values():
             print(f"{s.name:<14} {s.summary}")
     return EXIT_OK
 
 
 def cmd_show(args) -> int:
-    scene = _scene(args.scene)
+    scene = get_scene(args.scene)
     schema = scene.schema()
     if args.json:
         print(json.dumps(schema, indent=2))
@@ -135,7 +125,7 @@ def _run_values(scene, args, resume) -> dict:
 def cmd_run(args) -> int:
     from .runner import checkpointing
 
-    scene = _scene(args.scene)
+    scene = get_scene(args.scene)
     out_dir = Path(args.out) if args.out else None
     bar = TimeBar(enabled=not args.quiet)
     # a batch system's SIGTERM stops the run like Ctrl-C: the steps done are written

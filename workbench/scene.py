@@ -1,12 +1,15 @@
-"""What a scene offers the CLI, the service and the studies."""
+"""What a scene offers the CLI, the service and the studies, and the scene registry
+(:func:`scenes`, :func:`get_scene`)."""
 
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from importlib import metadata
 from pathlib import Path
 from typing import Any
 
+from .errors import InputError
 from .params import as_dict, make_config, specs
 from .result import Result
 
@@ -65,3 +68,48 @@ class Scene:
                 out_dir: str | Path | None = None) -> Result:
         """Validate ``values`` and run."""
         return self.run(self.make_config(values), progress=progress, out_dir=out_dir)
+
+
+#: Entry-point group of the scene providers.  A provider is a callable returning a
+#: mapping of scene names to :class:`Scene`; this project's is ``models:scenes``
+#: (``[project.entry-points."fsi_workbench.scenes"]`` in pyproject.toml).
+ENTRY_POINT_GROUP = "fsi_workbench.scenes"
+#: The provider used when no distribution declares one (a source checkout run without
+#: ``pip install``, or an install made before the entry point existed).
+DEFAULT_PROVIDER = "models:scenes"
+
+_registry: dict[str, Scene] | None = None
+
+
+def _providers() -> list[metadata.EntryPoint]:
+    found = list(metadata.entry_points(group=ENTRY_POINT_GROUP))
+    return found or [metadata.EntryPoint(name="models", value=DEFAULT_PROVIDER,
+                                         group=ENTRY_POINT_GROUP)]
+
+
+def scenes() -> dict[str, Scene]:
+    """The registered scenes by name, in the order their providers give them.
+
+    The core imports no scenes: they are plugins, found through the entry points of
+    :data:`ENTRY_POINT_GROUP` (:data:`DEFAULT_PROVIDER` when none is installed) and
+    loaded on the first call.  Raises ValueError when two providers name one scene.
+    """
+    global _registry
+    if _registry is None:
+        out: dict[str, Scene] = {}
+        for ep in _providers():
+            for name, scene in ep.load()().items():
+                if name in out:
+                    raise ValueError(f"scene {name!r} is registered twice ({ep.value})")
+                out[name] = scene
+        _registry = out
+    return _registry
+
+
+def get_scene(name: str) -> Scene:
+    """The scene called ``name``; InputError listing the known ones otherwise."""
+    known = scenes()
+    try:
+        return known[name]
+    except KeyError:
+        raise InputError("scene", name, "one of " + ", ".join(sorted(known))) from None
