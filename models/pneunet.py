@@ -145,7 +145,7 @@ class Config:
                                        max=1000)
     newton_secant_pairs: int = secant_pairs_param()
     clamp: str = param("left_top", "", "section2d, full3d: which faces are fixed (readings of "
-                       "the paper's clamp, module docs)", choices=CLAMPS)
+                       "the paper's clamp, docs/model-notes.md)", choices=CLAMPS)
     symmetry: bool = param(True, "", "full3d: model the half z <= depth/2 with a mirror plane; "
                            "false: all (docs/parameters.md)")
     vtk: bool = param(False, "", "write fields to VTK (.vtu + .pvd) in the output directory")
@@ -639,7 +639,7 @@ def build_problem(config: Config, mesh, steady: bool = False, air_as_solid: bool
     g = (0.0, -GRAVITY) if dim == 2 else (0.0, -GRAVITY, 0.0)
     body = g if config.gravity else None
     # FEM: the inlet pressure on the walls.  FSI: the same follower load carries the uniform
-    # part of the air pressure, p = P_inlet(t) + p_dyn (see the module docs)
+    # part of the air pressure, p = P_inlet(t) + p_dyn (docs/model-notes.md)
     pressure = {} if air_as_solid else {CAVITY_WALLS: lambda t: inlet_pressure(config, t)}
     contact = ()
     if config.contact == "penalty":
@@ -673,7 +673,7 @@ def build_problem(config: Config, mesh, steady: bool = False, air_as_solid: bool
 
 
 def tip_point(config: Config) -> tuple[float, ...]:
-    """The reference point whose displacement is the 'tip' (see the module docs)."""
+    """The reference point whose displacement is the 'tip' (docs/model-notes.md)."""
     g = layout(config)
     if config.variant == "chamber2d":
         return (g.inlet_x - 0.5 * INLET_D, g.y_top)

@@ -532,7 +532,7 @@ def make_mesh(config: Config):
 
 # ---------------------------------------------------------------- materials
 def materials(dim: int) -> dict:
-    """Region to material.  2D: plate in cylindrical bending (see the module docs)."""
+    """Region to material.  2D: plate in cylindrical bending (docs/model-notes.md)."""
     from workbench.materials import OrthotropicSVK, StVenantKirchhoff
 
     cfrp = StVenantKirchhoff.from_young(E_CFRP, NU_CFRP, RHO_CFRP)
