@@ -12,29 +12,17 @@ vertical (body height); z lateral (the direction of the tail's beat).
   tapering from the head to the peduncle, then the caudal fin), in the
   590 x 133 x 440 mm tank, open (zero pressure, do-nothing) on top.
 * ``dim=2``: the section in the plane of motion (x, z): the laminate as a 2D
-  strip of the summed layer thicknesses in the 590 x 440 mm tank section.
-  2D meshes' second coordinate is the lateral z.  The laminate is a plate in
-  cylindrical bending (no strain along the height, the core's plane strain);
-  the MFC's 2D stiffness is chosen so that its fibre-direction modulus is the
-  plate modulus Ex / (1 - nu_xy nu_yx) and its active strain along x is
-  eps_x + nu_yx eps_y (the stress the cross-fibre free strain adds when the
-  height cannot contract).  There is no "top" in the plane of motion: the
-  zero-pressure opening is the tank wall behind the tail.  Forces are
-  computed per metre of depth and multiplied by ``depth_2d`` (default the
-  planform's mean body height, area / length), so ``thrust_mean`` is in N;
-  ``thrust_mean_per_depth`` is the per-metre value.
+  strip of the summed layer thicknesses (a plate in cylindrical bending) in
+  the 590 x 440 mm tank section.  Forces per metre of depth are multiplied by
+  ``depth_2d`` (default the planform's mean body height), so ``thrust_mean``
+  is in N.
 
 Actuation: each MFC plate carries the active Green-Lagrange strain
-diag(d33, d31) V / W (3D: diag(d33, d31, 0) V / W) of its drive voltage V(t),
-plate ``mfc_a`` (+z side) V_a = V_mid + V_amp s(t), plate ``mfc_b`` (-z side)
-V_b = V_mid - V_amp s(t) with s = sin(2 pi f t) or its sign (square wave),
-V_mid and V_amp from ``voltage_min``/``voltage_max`` (-500 / +1500 V), the
-whole voltage ramped in smoothly over ``ramp_cycles`` cycles.
-
-Thin layers (0.2 and 0.3 mm over 167 mm): one element layer per material
-through the thickness, stretched along the body (aspect ratio about 10 at
-level 0), with polynomial order ``order`` (default 2) resolving the bending.
-See ``docs/scenes/robotic_fish.md`` for the measurements behind this choice.
+diag(d33, d31) V / W of its drive voltage V(t), the plates driven in
+antiphase by a sine or square wave between ``voltage_min`` and
+``voltage_max``, ramped in over ``ramp_cycles`` cycles.  Thin layers: one
+element layer per material through the thickness, order ``order``.  The
+reasoning and measurements: docs/model-notes.md and docs/scenes/robotic_fish.md.
 
 Quantities: ``thrust_mean`` (N, positive forward = tail to head = -x; mean
 over the last ``average_cycles`` full drive cycles), ``tail_amplitude`` (m,
@@ -103,9 +91,7 @@ class Config:
     d31: float = param(0.0, "m/V", "cross-fibre coefficient; 0 takes the field regime's",
                        min=-2e-9, max=0.0)
     electrode_distance: float = param(0.5e-3, "m", "electrode distance W in eps = d V / W "
-                                      "(0.5 mm: the MFC's interdigitated electrode pitch, "
-                                      "which reproduces the data sheet's free strain; the "
-                                      "paper's 0.0533 mm gives ten times that)",
+                                      "(docs/parameters.md)",
                                       min=1e-6, max=1e-2)
     fluid: bool = param(True, "", "false: the fish in vacuum (no fluid is assembled)")
     cycles: float = param(3.0, "", "drive cycles simulated", min=1.0, max=200.0)
@@ -114,17 +100,16 @@ class Config:
     ramp_cycles: float = param(1.0, "", "cycles over which the voltage is ramped in "
                                "smoothly, (1 - cos) / 2; 0 switches it on at once",
                                min=0.0, max=50.0)
-    steps_per_cycle: int = param(80, "", "time steps per drive cycle (80: fewer make the "
-                                 "thin laminate's Newton iterations balloon, 20 fail near "
-                                 "resonance)", min=4, max=10000)
-    max_halvings: int = param(0, "", "a step whose Newton solve fails, or whose error exceeds "
-                              "time_tolerance, is retried in halves, this many times", min=0,
+    steps_per_cycle: int = param(80, "", "time steps per drive cycle "
+                                 "(docs/parameters.md)", min=4, max=10000)
+    max_halvings: int = param(0, "", "times a step whose Newton solve or error check fails is "
+                              "retried in halves (docs/parameters.md)", min=0,
                               max=12)
     time_tolerance: float = time_tolerance_param()
     max_dt: float = param(5e-3, "s", "largest time step (bounds dt at low frequencies)",
                           min=0.0, min_exclusive=True, max=1.0)
-    order: int = param(2, "", "polynomial order k of velocity and displacement (pressure "
-                       "k-1); the geometry is curved to the same order", min=2, max=6)
+    order: int = param(2, "", "order k of velocity and displacement (pressure k-1) and of the "
+                       "curved geometry (docs/parameters.md)", min=2, max=6)
     level: int = param(0, "", "mesh refinement level: each level halves the element sizes "
                        "along the body and in the fluid", min=0, max=4)
     body_h: float = param(0.0, "m", "element size along the body at level 0; 0 takes 2 mm "
@@ -151,39 +136,30 @@ class Config:
     t_mfc: float = param(0.3e-3, "m", "thickness of each MFC plate", min=1e-5, max=5e-3)
     t_weight: float = param(2.5e-3, "m", "total thickness of the head with the steel "
                             "weight", min=1e-4, max=2e-2)
-    depth_2d: float = param(0.0, "m", "2D: depth the per-metre forces are multiplied by; 0 "
-                            "takes the planform's mean body height (area / length)",
+    depth_2d: float = param(0.0, "m", "2D: depth the per-metre forces are multiplied by; 0: mean "
+                            "body height (docs/parameters.md)",
                             min=0.0, max=10.0)
     time_scheme: str = param("shifted_crank_nicolson", "", "time discretisation",
                              choices=("implicit_euler", "crank_nicolson",
                                       "shifted_crank_nicolson"))
-    theta_shift: float = param(4.0, "1/s", "c of the shifted Crank-Nicolson scheme, "
-                               "theta = 1/2 + c dt (4: the laminate's stiff high modes "
-                               "lose about 1 - exp(-4c/f) of their amplitude per drive "
-                               "cycle, the driven bending mode about 40 c f dt^2)", min=0.0)
+    theta_shift: float = param(4.0, "1/s", "c of the shifted Crank-Nicolson scheme, theta = 1/2 + "
+                               "c dt (docs/parameters.md)", min=0.0)
     newton_rtol: float = param(1e-8, "", "Newton tolerance: residual reduction per solve",
                                min=0.0, min_exclusive=True, max=1e-2)
     newton_max_iterations: int = param(25, "", "Newton iteration limit per solve", min=1,
                                        max=1000)
-    extension: str = param("pseudo_solid", "", "mesh extension operator in the fluid (the "
-                           "pseudo-solid turns the cells at the tail tip with it; the "
-                           "harmonic ones shear them until they collapse)",
+    extension: str = param("pseudo_solid", "", "mesh extension operator in the fluid "
+                           "(docs/parameters.md)",
                            choices=tuple(EXTENSIONS))
-    smagorinsky: float = param(0.1, "", "Smagorinsky constant C_s of an eddy viscosity "
-                               "(C_s h)^2 |S| for the flow the mesh does not resolve at the "
-                               "tail (without it the 3 Hz run stops at t = 0.30 s); 0: none",
+    smagorinsky: float = param(0.1, "", "Smagorinsky constant C_s of an eddy viscosity (C_s h)^2 "
+                               "|S|; 0: none (docs/parameters.md)",
                                min=0.0, max=1.0)
-    newton_step_rtol: float = param(1e-8, "", "Newton tolerance of later time steps: "
-                                    "residual reduction from the extrapolated start (strict: "
-                                    "the actuation increment dominates the start residual of "
-                                    "this stiff laminate, and a loose tolerance leaves errors "
-                                    "the next step cannot recover from)",
+    newton_step_rtol: float = param(1e-8, "", "Newton tolerance of later time steps, from the "
+                                    "extrapolated start (docs/parameters.md)",
                                     min=0.0, min_exclusive=True, max=0.1)
     newton_secant_pairs: int = secant_pairs_param()
-    newton_step_reference: str = param("start", "", "what newton_step_rtol is relative to: "
-                                       "the residual of the extrapolated start, or of the "
-                                       "last time level at the new time (the step's own "
-                                       "change; workbench.newton.NewtonSettings)",
+    newton_step_reference: str = param("start", "", "what newton_step_rtol is relative to: start "
+                                       "or last level (docs/parameters.md)",
                                        choices=STEP_REFERENCES)
     newton_start: str = param("extrapolated", "", "where a later step's Newton iteration "
                               "starts: the extrapolated last two levels, or the last level",
@@ -556,7 +532,7 @@ def make_mesh(config: Config):
 
 # ---------------------------------------------------------------- materials
 def materials(dim: int) -> dict:
-    """Region to material.  2D: plate in cylindrical bending (see the module docs)."""
+    """Region to material.  2D: plate in cylindrical bending (docs/model-notes.md)."""
     from workbench.materials import OrthotropicSVK, StVenantKirchhoff
 
     cfrp = StVenantKirchhoff.from_young(E_CFRP, NU_CFRP, RHO_CFRP)
