@@ -39,7 +39,8 @@ import numpy as np
 
 from workbench.errors import InputError
 from workbench.extension import EXTENSIONS
-from workbench.params import as_dict, param, secant_pairs_param, time_tolerance_param
+from workbench.params import (as_dict, param, secant_pairs_param, solid_form_param,
+                              time_tolerance_param)
 from workbench.scene import Scene
 
 MM = 1e-3
@@ -133,9 +134,7 @@ class Config:
                                       "shifted_crank_nicolson"))
     theta_shift: float = param(1.0, "1/s", "c of the shifted Crank-Nicolson scheme",
                                min=0.0)
-    solid_form: str = param("displacement", "", "the silicone's finite-element form: displacement "
-                            "or hu_washizu (docs/parameters.md)",
-                            choices=("displacement", "hu_washizu"))
+    solid_form: str = solid_form_param()
     newton_rtol: float = param(1e-8, "", "Newton tolerance: residual reduction per solve",
                                min=0.0, min_exclusive=True, max=1e-2)
     newton_step_rtol: float = param(1e-6, "", "Newton tolerance of later time steps "

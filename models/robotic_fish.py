@@ -44,7 +44,8 @@ import numpy as np
 from workbench.errors import InputError
 from workbench.extension import EXTENSIONS
 from workbench.newton import STEP_REFERENCES, STEP_STARTS
-from workbench.params import as_dict, param, secant_pairs_param, time_tolerance_param
+from workbench.params import (as_dict, param, secant_pairs_param, solid_form_param,
+                              time_tolerance_param)
 from workbench.scene import Scene
 
 MM = 1e-3
@@ -151,6 +152,7 @@ class Config:
     extension: str = param("pseudo_solid", "", "mesh extension operator in the fluid "
                            "(docs/parameters.md)",
                            choices=tuple(EXTENSIONS))
+    solid_form: str = solid_form_param()
     smagorinsky: float = param(0.1, "", "Smagorinsky constant C_s of an eddy viscosity (C_s h)^2 "
                                "|S|; 0: none (docs/parameters.md)",
                                min=0.0, max=1.0)
@@ -635,7 +637,7 @@ def build(config: Config):
     solves = 5 * round(config.t_end / config.time_step)
     problem = MonolithicProblem(mesh, order=config.order, fluid=fluid, solid=solid, bcs=bcs,
                                 newton=newton, extension=config.extension,
-                                expected_solves=solves)
+                                expected_solves=solves, solid_form=config.solid_form)
     return mesh, problem
 
 

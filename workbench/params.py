@@ -114,6 +114,16 @@ def secant_pairs_param(default: int = 0) -> Any:
                  "(Anderson); 0: plain chord iterations", min=0, max=50)
 
 
+#: The solid's finite-element forms (:class:`~workbench.problem.MonolithicProblem`).
+SOLID_FORMS = ("displacement", "hu_washizu")
+
+
+def solid_form_param(default: str = "displacement") -> Any:
+    """The scenes' ``solid_form`` parameter (``MonolithicProblem(solid_form=)``)."""
+    return param(default, "", "the solid's finite-element form: displacement, or hu_washizu "
+                 "(strain, stress as fields)", choices=SOLID_FORMS)
+
+
 def time_tolerance_param(default: float = 0.0) -> Any:
     """The scenes' ``time_tolerance`` parameter (``TimeLoop.tolerance``)."""
     return param(default, "", "local error tolerance of a time step, relative (TimeLoop); "

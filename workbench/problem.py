@@ -71,6 +71,7 @@ from .kinematics import MeshMap, area_vector, green_lagrange, outward_normal
 from .linalg import direct_solver
 from .materials import strain_energy
 from .newton import Newton, NewtonSettings
+from .params import SOLID_FORMS
 
 #: Weight (1/s) of the solid's "v = 0" row in steady solves, a typical 1/dt.
 STEADY_KINEMATIC_WEIGHT = 1e3
@@ -276,7 +277,7 @@ class MonolithicProblem:
         (see the module docs; the reasons: docs/model-notes.md).
     """
 
-    SOLID_FORMS = ("displacement", "hu_washizu")
+    SOLID_FORMS = SOLID_FORMS
 
     def __init__(self, mesh, *, order: int, fluid: fl.FluidModel | None = None,
                  solid: so.SolidModel | None = None, bcs: BoundaryConditions | None = None,
