@@ -304,7 +304,8 @@ def finish_run(rec: Recorder, config, record: Callable[[int, float], None],
             irreducible = problem.newton.time_irreducible()
             meta.update(wall_per_step_s=per_step, irreducible_step_s=irreducible,
                         step_cost_ratio=per_step / irreducible,
-                        refresh_cost_measured=problem.newton.measured_refresh_cost)
+                        refresh_cost_measured=problem.newton.measured_refresh_cost,
+                        refresh_time_s=problem.newton.seconds_refreshing)
     except NumericalError as err:
         err.result = result("failed", err.to_dict())
         _write(rec, err.result)

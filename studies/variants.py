@@ -1,0 +1,148 @@
+"""Run a scene in several variants side by side and compare cost and results.
+
+    python -m studies.variants robotic_fish --set cycles=1.5 --set ramp_cycles=0.5 \\
+        --variant displacement: --variant hu_washizu:solid_form=hu_washizu \\
+        --json docs/figures/variants_fish_2d_3hz.json
+
+Each variant is ``NAME:NAME=VALUE,NAME=VALUE`` (parameters over the common
+``--set`` ones; nothing after the colon: the common ones alone).  The
+variants run as separate processes (``python -m workbench run ... --json``)
+with ``--threads`` threads each, ``--parallel`` of them at a time, so two
+variants on two cores share the machine's load alike: their wall times are
+comparable, their ratio is the figure to quote.  For each variant it prints
+the wall time, Newton iterations, factorisations and failed attempts per
+step, the seconds spent refreshing Jacobians, and the headline quantities
+with their relative difference from the first variant.  A benchmark: it
+reports, it does not judge.  Exit code 2 for bad arguments, 3 if a variant
+failed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+#: Solver figures copied from a run's metadata into its row.
+SOLVER_KEYS = ("ndof", "steps", "newton_iterations_per_step", "factorizations_per_step",
+               "failed_steps", "substeps", "refresh_time_s", "wall_time_s")
+
+
+def parse_variant(text: str) -> tuple[str, list[str]]:
+    """``NAME:A=1,B=2`` to ``("NAME", ["A=1", "B=2"])``."""
+    from workbench.errors import InputError
+
+    name, sep, rest = text.partition(":")
+    if not sep or not name:
+        raise InputError("--variant", text, "NAME:NAME=VALUE,... (e.g. 'hw:solid_form=hu_washizu')")
+    sets = [s for s in rest.split(",") if s]
+    for s in sets:
+        if "=" not in s:
+            raise InputError("--variant", text, "parameters as NAME=VALUE separated by commas")
+    return name, sets
+
+
+def run_variant(scene: str, sets: list[str], threads: int) -> dict:
+    """One run as its own process: its result's status, quantities, error and metadata,
+    and the process's wall time."""
+    from workbench.result import Result
+
+    with tempfile.TemporaryDirectory() as out_dir:
+        cmd = [sys.executable, "-m", "workbench", "run", scene, "--quiet", "--out", out_dir,
+               "--threads", str(threads)]
+        for s in sets:
+            cmd += ["--set", s]
+        t0 = time.perf_counter()
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        wall = time.perf_counter() - t0
+        path = Path(out_dir) / "result.h5"
+        if not path.exists():
+            return {"status": "failed", "process_wall_s": wall,
+                    "error": {"message": proc.stderr.strip()[-2000:]}}
+        res = Result.from_hdf5(path)
+    return {"status": res.status, "quantities": res.quantities, "error": res.error,
+            "metadata": res.metadata, "process_wall_s": wall}
+
+
+def row_of(name: str, sets: list[str], out: dict, first: dict | None) -> dict:
+    """The compared figures of one variant (relative differences against ``first``)."""
+    meta = out.get("metadata", {})
+    row = {"variant": name, "sets": sets, "status": out.get("status"),
+           "process_wall_s": out.get("process_wall_s"),
+           **{k: meta.get(k) for k in SOLVER_KEYS}, "quantities": out.get("quantities", {})}
+    if out.get("status") != "succeeded":
+        row["error"] = out.get("error")
+    if first is not None and first.get("quantities"):
+        row["difference"] = {k: (v - first["quantities"][k]) / first["quantities"][k]
+                             for k, v in row["quantities"].items()
+                             if first["quantities"].get(k) not in (None, 0.0)
+                             and isinstance(v, (int, float))}
+    return row
+
+
+def format_value(v) -> str:
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    return "-" if v is None else str(v)
+
+
+def print_rows(rows: list[dict], out=sys.stdout) -> None:
+    head = ("variant", "status", "wall s", "Newton/step", "fact./step", "failed", "refresh s")
+    print("  ".join(f"{h:>12}" for h in head), file=out)
+    for r in rows:
+        cells = (r["variant"], r["status"], r.get("wall_time_s"),
+                 r.get("newton_iterations_per_step"), r.get("factorizations_per_step"),
+                 r.get("failed_steps"), r.get("refresh_time_s"))
+        print("  ".join(f"{format_value(c):>12}" for c in cells), file=out)
+        for k, v in r["quantities"].items():
+            diff = r.get("difference", {}).get(k)
+            extra = f"  ({100 * diff:+.3f} %)" if diff is not None else ""
+            print(f"{'':>14}{k} = {format_value(v)}{extra}", file=out)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m studies.variants", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("scene")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="a parameter of every variant")
+    p.add_argument("--variant", action="append", default=[], metavar="NAME:SETS",
+                   help="a variant: NAME:NAME=VALUE,... (at least one)")
+    p.add_argument("--threads", type=int, default=1, help="threads per run (default 1)")
+    p.add_argument("--parallel", type=int, default=2, help="runs at a time (default 2)")
+    p.add_argument("--json", metavar="FILE", help="also write the rows as JSON")
+    args = p.parse_args(argv)
+    from workbench.cli import parse_sets
+    from workbench.errors import InputError
+
+    try:
+        parse_sets(args.set)
+        variants = [parse_variant(v) for v in args.variant]
+        if not variants:
+            raise InputError("--variant", None, "at least one variant")
+        for _, sets in variants:
+            parse_sets(sets)
+    except InputError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    with ThreadPoolExecutor(max(1, args.parallel)) as pool:
+        outs = list(pool.map(lambda v: run_variant(args.scene, args.set + v[1], args.threads),
+                             variants))
+    rows = []
+    for (name, sets), out in zip(variants, outs):
+        rows.append(row_of(name, sets, out, outs[0] if rows else None))
+    print_rows(rows)
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump({"scene": args.scene, "sets": args.set, "threads": args.threads,
+                       "parallel": args.parallel, "rows": rows}, f, indent=1)
+    return 0 if all(r["status"] == "succeeded" for r in rows) else 3
+
+
+if __name__ == "__main__":
+    sys.exit(main())
