@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from importlib import metadata
@@ -81,10 +82,23 @@ DEFAULT_PROVIDER = "models:scenes"
 _registry: dict[str, Scene] | None = None
 
 
+#: Environment variable naming further providers, ``module:callable`` separated by
+#: commas: scenes of one's own without packaging them (docs/writing-a-scene.md).
+PROVIDERS_VARIABLE = "FSI_WORKBENCH_SCENES"
+
+
 def _providers() -> list[metadata.EntryPoint]:
     found = list(metadata.entry_points(group=ENTRY_POINT_GROUP))
-    return found or [metadata.EntryPoint(name="models", value=DEFAULT_PROVIDER,
-                                         group=ENTRY_POINT_GROUP)]
+    found = found or [metadata.EntryPoint(name="models", value=DEFAULT_PROVIDER,
+                                          group=ENTRY_POINT_GROUP)]
+    for item in filter(None, os.environ.get(PROVIDERS_VARIABLE, "").split(",")):
+        module, sep, attr = item.strip().partition(":")
+        if not (sep and module and attr):
+            raise InputError(PROVIDERS_VARIABLE, item, "module:callable, e.g. "
+                             "'my_scenes:scenes' (comma-separated for several)")
+        found.append(metadata.EntryPoint(name=module, value=item.strip(),
+                                         group=ENTRY_POINT_GROUP))
+    return found
 
 
 def scenes() -> dict[str, Scene]:
@@ -92,13 +106,18 @@ def scenes() -> dict[str, Scene]:
 
     The core imports no scenes: they are plugins, found through the entry points of
     :data:`ENTRY_POINT_GROUP` (:data:`DEFAULT_PROVIDER` when none is installed) and
-    loaded on the first call.  Raises ValueError when two providers name one scene.
+    the providers :data:`PROVIDERS_VARIABLE` names, and loaded on the first call.  Raises ValueError when two providers name one scene.
     """
     global _registry
     if _registry is None:
         out: dict[str, Scene] = {}
         for ep in _providers():
-            for name, scene in ep.load()().items():
+            try:
+                provider = ep.load()
+            except (ImportError, AttributeError) as err:
+                raise InputError(PROVIDERS_VARIABLE, ep.value, f"an importable "
+                                 f"module:callable ({type(err).__name__}: {err})") from err
+            for name, scene in provider().items():
                 if name in out:
                     raise ValueError(f"scene {name!r} is registered twice ({ep.value})")
                 out[name] = scene
