@@ -1,0 +1,73 @@
+"""The worked example of docs/writing-a-scene.md: registered without packaging, run from
+the CLI, swept through the service (real processes, real solves on a coarse mesh)."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "docs" / "examples"
+
+
+def plugin_env() -> dict[str, str]:
+    env = dict(os.environ, FSI_WORKBENCH_SCENES="flexible_plate:scenes",
+               FSI_WORKBENCH_THREADS="1")
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(EXAMPLES), env.get("PYTHONPATH")]))
+    return env
+
+
+def cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "workbench", *args], capture_output=True,
+                          text=True, env=plugin_env(), timeout=300)
+
+
+def test_the_example_scene_is_listed_and_validated():
+    listed = cli("scenes")
+    assert listed.returncode == 0 and "flexible_plate" in listed.stdout
+    bad = cli("run", "flexible_plate", "--set", "U=-1")
+    assert bad.returncode == 2 and "U" in bad.stderr and "-1" in bad.stderr
+
+
+def run_json(**params) -> dict:
+    sets = [a for k, v in params.items() for a in ("--set", f"{k}={v}")]
+    done = cli("run", "flexible_plate", "--json", "--quiet", *sets)
+    assert done.returncode == 0, done.stderr
+    return json.loads(done.stdout)["quantities"]
+
+
+def test_the_plate_bends_downstream_as_a_cantilever():
+    # stiff enough that the deflection is small (a few mm of 0.1 m): the tip then
+    # scales as 1/E, as for a cantilever under a load that hardly moves with it
+    soft, stiff = run_json(h=0.04, E=1e6), run_json(h=0.04, E=2e6)
+    assert soft["tip_dx"] > 0 and soft["drag"] > 0
+    assert soft["tip_dx"] / stiff["tip_dx"] == pytest.approx(2.0, rel=0.05)
+    assert soft["drag"] == pytest.approx(stiff["drag"], rel=0.05)
+
+
+def test_a_sweep_of_the_example_through_the_service(tmp_path):
+    from service.client import EmbeddedService
+
+    with EmbeddedService(tmp_path / "data", workers=2, env=plugin_env()) as svc:
+        client = svc.client()
+        sweep = client.submit_sweep("flexible_plate", {"U": [0.02, 0.04]}, base={"h": 0.04})
+        client.wait(sweep["id"], timeout=300, progress=False)
+        rows = sorted(client.table(sweep["id"]), key=lambda r: r["U"])
+    assert [r["status"] for r in rows] == ["succeeded", "succeeded"]
+    assert 0 < rows[0]["tip_dx"] < rows[1]["tip_dx"]
+    assert 0 < rows[0]["drag"] < rows[1]["drag"]
+
+
+@pytest.mark.parametrize("value", ["flexible_plate", "no_such_module:scenes",
+                                   "flexible_plate:no_such_provider"])
+def test_a_bad_provider_is_a_clear_error(value):
+    env = dict(plugin_env(), FSI_WORKBENCH_SCENES=value)
+    done = subprocess.run([sys.executable, "-m", "workbench", "scenes"], capture_output=True,
+                          text=True, env=env, timeout=120)
+    assert done.returncode == 2
+    assert "FSI_WORKBENCH_SCENES" in done.stderr and value in done.stderr
+    assert "Traceback" not in done.stderr
