@@ -152,7 +152,9 @@ class Config:
     extension: str = param("pseudo_solid", "", "mesh extension operator in the fluid "
                            "(docs/parameters.md)",
                            choices=tuple(EXTENSIONS))
-    solid_form: str = solid_form_param()
+    # the laminate's Newton iterations need a third of the factorisations in this form
+    # (docs/scenes/robotic_fish.md, "Why a step needs several factorisations")
+    solid_form: str = solid_form_param("hu_washizu")
     smagorinsky: float = param(0.1, "", "Smagorinsky constant C_s of an eddy viscosity (C_s h)^2 "
                                "|S|; 0: none (docs/parameters.md)",
                                min=0.0, max=1.0)

@@ -244,6 +244,9 @@ _FISH_QUICK_SQUARE = {**_FISH_QUICK, "steps_per_cycle": 48}
 _SQUARE = {"waveform": "square", "switch_time": 0.005, "max_halvings": 4}
 _FISH_3D = {"dim": 3, "cycles": 6, "ramp_cycles": 1, "steps_per_cycle": 40, "max_dt": 0.025}
 _FISH_2D = {"dim": 2, "cycles": 6, "ramp_cycles": 1, "steps_per_cycle": 40, "max_dt": 0.025}
+# the 2D cases were run with the displacement form, the scene's default until the
+# Hu-Washizu form measured faster (docs/scenes/robotic_fish.md); they keep it
+_FISH_2D_DISPLACEMENT = {**_FISH_2D, "solid_form": "displacement"}
 
 FISH_CASES = (
     Case("fish_1hz_sine_3d", "robotic_fish", {**_FISH_3D, "frequency": 1.0, "waveform": "sine"},
@@ -256,13 +259,15 @@ FISH_CASES = (
          _FISH_QUICK, "3D, 1 Hz, sine drive, the paper's W = 0.0533 mm (Table 1, Eq. 5)"),
     Case("fish_3hz_sine_3d", "robotic_fish", {**_FISH_3D, "frequency": 3.0, "waveform": "sine"},
          {**_FISH_QUICK, "frequency": 3.0}, "3D, 3 Hz, sine drive (Fig. 5, Fig. 14)"),
-    Case("fish_1hz_sine_2d", "robotic_fish", {**_FISH_2D, "frequency": 1.0, "waveform": "sine"},
-         _FISH_QUICK, "2D section, 1 Hz, sine drive, W = 0.5 mm"),
+    Case("fish_1hz_sine_2d", "robotic_fish",
+         {**_FISH_2D_DISPLACEMENT, "frequency": 1.0, "waveform": "sine"}, _FISH_QUICK,
+         "2D section, 1 Hz, sine drive, W = 0.5 mm"),
     Case("fish_1hz_sine_2d_paper_W", "robotic_fish",
-         {**_FISH_2D, "frequency": 1.0, "waveform": "sine", "electrode_distance": 5.33e-5},
-         _FISH_QUICK, "2D section, 1 Hz, sine drive, the paper's W = 0.0533 mm"),
+         {**_FISH_2D_DISPLACEMENT, "frequency": 1.0, "waveform": "sine",
+          "electrode_distance": 5.33e-5}, _FISH_QUICK,
+         "2D section, 1 Hz, sine drive, the paper's W = 0.0533 mm"),
     Case("fish_1hz_square_2d", "robotic_fish",
-         {**_FISH_2D, "frequency": 1.0, **_SQUARE}, _FISH_QUICK_SQUARE,
+         {**_FISH_2D_DISPLACEMENT, "frequency": 1.0, **_SQUARE}, _FISH_QUICK_SQUARE,
          "2D section, 1 Hz, square drive swinging over 5 ms, W = 0.5 mm"),
 )
 

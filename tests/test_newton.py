@@ -107,9 +107,8 @@ def test_the_mesh_extension_part_of_a_coupled_correction_is_solved(monkeypatch, 
     newton.factorize()
     du = problem.gfu.vec.CreateVector()
     newton.apply_inverse(newton._r, du)
-    sizes = [c.ndof for c in problem.gfu.space.components]
-    d_part = du.FV().NumPy()[sum(sizes[:-1]):]  # the displacement / mesh extension field
-    assert problem.fields[-1] == "d"
+    d_range = problem.X.Range(problem.fields.index("d"))  # displacement / mesh extension
+    d_part = du.FV().NumPy()[d_range.start:d_range.stop]
     assert 0.0 < np.abs(d_part).max() < 1e-6
 
 

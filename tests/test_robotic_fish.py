@@ -95,7 +95,8 @@ def test_3d_scene_in_vacuum_builds_and_takes_a_step():
                                      "frequency": 10.0, "cycles": 2.0, "steps_per_cycle": 40})
     mesh, problem = rf.build(config)
     assert not problem.realcompile
-    assert problem.fields == ["v", "d"]
+    # no fluid: no pressure; the solid's strain and stress fields of the default form
+    assert problem.fields == ["v", "d", "E", "S"]
     dt = config.time_step
     problem.begin_step(dt, dt, 0.5 + dt)
     problem.solve_current(1)

@@ -85,10 +85,12 @@ def test_quick_runs_every_case_writes_the_report_and_resumes(tmp_path, monkeypat
             assert f"| {row.label} |" in md
             assert f"`{row.case}`" in md
     fish = _strict((tmp_path / "validation_robotic_fish.json").read_text())
-    assert fish["cases"]["fish_1hz_sine_2d"]["same_run_as"] == "fish_1hz_sine_3d"
     assert fish["rows"][0]["value"] is not None  # the coarse sine run gives an amplitude
     pneunet = _strict((tmp_path / "validation_pneunet.json").read_text())
     assert pneunet["cases"]["pneunet_gravity_3d"]["status"] == "succeeded"
+    # the quick versions of these two are the same run: run once, shared
+    assert (pneunet["cases"]["pneunet_gravity_2d_chamber_sides_top"]["same_run_as"]
+            == "pneunet_gravity_3d_sides_top")
     assert pneunet["rows"][1]["value"] < 0  # the tip sags
 
     def no_rerun(*args, **kwargs):
