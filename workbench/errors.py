@@ -16,6 +16,20 @@ from __future__ import annotations
 from typing import Any
 
 
+def short_repr(value: Any, limit: int = 60) -> str:
+    """``repr(value)`` cut to about ``limit`` characters, for messages quoting a bad value.
+
+    Never fails: an integer too long to print is described by its number of digits.
+    """
+    try:
+        text = repr(value)
+    except ValueError:  # an int beyond Python's digit limit for str()
+        return f"<an integer of about {int(value.bit_length() * 0.30103) + 1} digits>"
+    if len(text) > limit:
+        text = text[:limit] + f"... ({len(text)} characters)"
+    return text
+
+
 class WorkbenchError(Exception):
     """Base class of all errors raised by the workbench."""
 
@@ -37,7 +51,8 @@ class InputError(WorkbenchError, ValueError):
         self.param = param
         self.value = value
         self.allowed = allowed
-        super().__init__(f"invalid value {value!r} for parameter '{param}': allowed is {allowed}")
+        super().__init__(f"invalid value {short_repr(value)} for parameter '{param}': allowed "
+                         f"is {allowed}")
 
 
 class UnknownParameter(InputError):
@@ -46,7 +61,8 @@ class UnknownParameter(InputError):
     def __init__(self, param: str, value: Any, known: list[str]):
         allowed = "a known parameter name: " + ", ".join(known)
         super().__init__(param, value, allowed)
-        Exception.__init__(self, f"unknown parameter '{param}' (given {value!r}): allowed is "
+        Exception.__init__(self, f"unknown parameter {short_repr(param)} (given "
+                                 f"{short_repr(value)}): allowed is "
                                  + allowed)
 
 

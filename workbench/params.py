@@ -45,12 +45,17 @@ class ParamSpec:
         kind = {int: "an integer", float: "a number", str: "a string"}.get(self.kind, "a value")
         return f"{kind}{' ' + rng if rng else ''}"
 
-    def convert(self, value: Any) -> Any:
-        """Convert ``value`` (possibly a CLI string) and validate it."""
+    def convert(self, value: Any, strict: bool = False) -> Any:
+        """Convert ``value`` (possibly a CLI string) and validate it.
+
+        With ``strict`` (the service's JSON values) no string is parsed: a bool
+        must be a bool, an int an int, a float an int or a float, a string a
+        string.
+        """
         v = value
         try:
             if self.kind is bool:
-                if isinstance(v, str):
+                if isinstance(v, str) and not strict:
                     low = v.strip().lower()
                     if low not in ("true", "false", "1", "0", "yes", "no"):
                         raise ValueError
@@ -60,16 +65,16 @@ class ParamSpec:
             elif self.kind is int:
                 if isinstance(v, bool):
                     raise ValueError
-                if isinstance(v, str):
+                if isinstance(v, str) and not strict:
                     v = int(v.strip())
-                elif isinstance(v, float):
+                elif isinstance(v, float) and not strict:
                     if not v.is_integer():
                         raise ValueError
                     v = int(v)
                 elif not isinstance(v, int):
                     raise ValueError
             elif self.kind is float:
-                if isinstance(v, bool):
+                if isinstance(v, bool) or (strict and not isinstance(v, (int, float))):
                     raise ValueError
                 v = float(v.strip()) if isinstance(v, str) else float(v)
                 if not math.isfinite(v):
@@ -77,7 +82,7 @@ class ParamSpec:
             elif self.kind is str:
                 if not isinstance(v, str):
                     raise ValueError
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             raise InputError(self.name, value, self.allowed()) from None
         if self.choices is not None:
             match = [c for c in self.choices if str(c).lower() == str(v).lower()]
@@ -144,11 +149,13 @@ def specs(config_cls: type) -> list[ParamSpec]:
     return out
 
 
-def make_config(config_cls: type, values: dict[str, Any] | None = None, base: Any = None):
+def make_config(config_cls: type, values: dict[str, Any] | None = None, base: Any = None,
+                strict: bool = False):
     """Build a validated config from ``values`` (names to raw values).
 
     Unknown names raise :class:`InputError` naming the parameter and listing
     the known ones.  ``base`` (a config instance) supplies values not given.
+    ``strict`` parses no strings (see :meth:`ParamSpec.convert`).
     """
     values = dict(values or {})
     by_name = {s.name: s for s in specs(config_cls)}
@@ -158,7 +165,7 @@ def make_config(config_cls: type, values: dict[str, Any] | None = None, base: An
     kwargs = {}
     for name, spec in by_name.items():
         if name in values:
-            kwargs[name] = spec.convert(values[name])
+            kwargs[name] = spec.convert(values[name], strict)
         elif base is not None:
             kwargs[name] = getattr(base, name)
     cfg = config_cls(**kwargs)

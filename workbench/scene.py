@@ -53,9 +53,12 @@ class Scene:
     coarse: Mapping[str, Any] = field(default_factory=dict)
     ladder: Callable[[dict], Any] | None = None
 
-    def make_config(self, values: dict[str, Any] | None = None):
-        """Validated config from raw values; raises InputError."""
-        return make_config(self.config, values)
+    def make_config(self, values: dict[str, Any] | None = None, strict: bool = False):
+        """Validated config from raw values; raises InputError.
+
+        ``strict``: JSON-typed values, no string parsed (the service's requests).
+        """
+        return make_config(self.config, values, strict=strict)
 
     def schema(self) -> dict[str, Any]:
         """Parameter schema (defaults, units, ranges) for the CLI and HTTP."""
