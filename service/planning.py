@@ -31,9 +31,35 @@ class RequestError(Exception):
         self.allowed = allowed
 
     def to_dict(self) -> dict[str, Any]:
-        """One entry of the 422 answer's ``detail`` list."""
-        return {"loc": ["body", *self.loc], "msg": self.message, "type": "invalid_parameter",
-                "param": self.param, "value": self.value, "allowed": self.allowed}
+        """One entry of the 422 answer's ``detail`` list (every value JSON-safe and short)."""
+        return {"loc": ["body", *(shorten(p) for p in self.loc)], "msg": shorten(self.message, 300),
+                "type": "invalid_parameter", "param": shorten(self.param),
+                "value": shorten(self.value), "allowed": shorten(self.allowed, 2000)}
+
+
+def shorten(value: Any, limit: int = 60) -> Any:
+    """``value`` made safe to quote in an answer: JSON-encodable and short.
+
+    Booleans, ``None``, finite numbers (integers of at most 18 digits) and
+    short strings stay as they are; a long string is cut to ``limit``
+    characters (with ``...``), a lone surrogate is written as its escape, a
+    non-finite number or an overlong integer or anything else becomes its
+    shortened ``repr``.
+    """
+    from workbench.errors import short_repr
+
+    if value is None or isinstance(value, bool):
+        return value
+    if isinstance(value, int):
+        return value if abs(value) < 10**18 else short_repr(value, limit)
+    if isinstance(value, float):
+        return value if math.isfinite(value) else short_repr(value, limit)
+    if isinstance(value, str):
+        text = value.encode("utf-8", "backslashreplace").decode("utf-8")
+        return text if len(text) <= limit else text[:limit] + "..."
+    if isinstance(value, list) and len(value) <= 4:
+        return [shorten(v, limit) for v in value]
+    return short_repr(value, limit).encode("utf-8", "backslashreplace").decode("utf-8")
 
 
 def scenes() -> dict:
@@ -59,12 +85,26 @@ def _job(scene, values: Mapping[str, Any], varied: Sequence[str], where) -> JobS
     from workbench.errors import InputError
 
     try:
-        cfg = scene.make_config(dict(values))
+        cfg = scene.make_config(dict(values), strict=True)
     except InputError as err:
         raise RequestError(where(err.param), str(err), err.param, err.value, err.allowed) from None
     params = scene.params_of(cfg)
     return JobSpec(scene=scene.name, params=params, varied={k: params[k] for k in varied},
                    headline=list(scene.headline(cfg)))
+
+
+def _check_value(scene, name: str, value: Any, loc: Sequence[str | int]) -> None:
+    """Validate one parameter value alone (its type, range and choices)."""
+    from workbench.errors import InputError, UnknownParameter
+    from workbench.params import specs
+
+    by_name = {s.name: s for s in specs(scene.config)}
+    try:
+        if name not in by_name:
+            raise UnknownParameter(name, value, sorted(by_name))
+        by_name[name].convert(value, strict=True)
+    except InputError as err:
+        raise RequestError(loc, str(err), err.param, err.value, err.allowed) from None
 
 
 def plan_job(scene_name: str, params: Mapping[str, Any]) -> JobSpec:
@@ -89,11 +129,20 @@ def plan_sweep(scene_name: str, base: Mapping[str, Any], vary: Mapping[str, Sequ
         if len(values) == 0:
             raise RequestError(["vary", name], f"empty sweep: no values given for "
                                f"parameter '{name}'", name, [], "a non-empty list of values")
-    total = math.prod(len(v) for v in vary.values())
-    if total > max_jobs:
-        raise RequestError(["vary"], f"sweep too large: {total} jobs, at most {max_jobs} "
-                           "are allowed per sweep", None, total, f"at most {max_jobs} jobs")
+    total = 1
+    for values in vary.values():  # stop multiplying once over the cap: no huge numbers
+        total *= len(values)
+        if total > max_jobs:
+            count = math.prod(len(v) for v in vary.values()) if len(vary) <= 8 else None
+            size = (f"{count} jobs" if count is not None and count < 10**18
+                    else f"more than {max_jobs} jobs")
+            raise RequestError(["vary"], f"sweep too large: {size}, at most {max_jobs} "
+                               "are allowed per sweep", None, shorten(count),
+                               f"at most {max_jobs} jobs")
     names = list(vary)
+    for name, value in base.items():  # base values that vary shadows: checked on their own
+        if name in vary:
+            _check_value(scene, name, value, ["base", name])
 
     def where(combo):
         def loc(param):

@@ -9,6 +9,8 @@ from __future__ import annotations
 from typing import Annotated, Any, Literal
 
 from pydantic import (
+    AfterValidator,
+    AllowInfNan,
     BaseModel,
     ConfigDict,
     Field,
@@ -27,11 +29,32 @@ def _one_scalar_error(value: Any, handler):
     try:
         return handler(value)
     except ValidationError:
+        if isinstance(value, float):
+            raise PydanticCustomError("finite_number", "Input should be a finite number (NaN, "
+                                      "Infinity and numbers beyond 1.8e308 are not "
+                                      "allowed)") from None
+        if isinstance(value, str):
+            _no_surrogates(value)
         raise PydanticCustomError("scalar_type", "Input should be a string, a number or a "
                                   "boolean (a parameter value)") from None
 
 
-Scalar = Annotated[StrictBool | StrictInt | StrictFloat | StrictStr,
+def _no_surrogates(text: str) -> str:
+    """Refuse strings that UTF-8 cannot encode (a lone surrogate such as ``"\\ud800"``)."""
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        raise PydanticCustomError("lone_surrogate", "Input should be a string of Unicode "
+                                  "characters, without a lone surrogate") from None
+    return text
+
+
+#: A string of a request: strict (no number accepted) and UTF-8 encodable.
+Text = Annotated[StrictStr, AfterValidator(_no_surrogates)]
+#: A finite JSON number (no NaN, Infinity or 1e309, which Python's JSON reads as inf).
+FiniteFloat = Annotated[StrictFloat, AllowInfNan(False)]
+
+Scalar = Annotated[StrictBool | StrictInt | FiniteFloat | Text,
                    WrapValidator(_one_scalar_error)]
 State = Literal["queued", "running", "succeeded", "failed", "cancelled"]
 
@@ -43,19 +66,19 @@ class _Strict(BaseModel):
 class SweepRequest(_Strict):
     """``POST /sweeps``: the cartesian product of ``vary`` over ``base``."""
 
-    scene: str = Field(description="scene name, see GET /scenes", examples=["turek_hron"])
-    base: dict[str, Scalar] = Field(default_factory=dict,
+    scene: Text = Field(description="scene name, see GET /scenes", examples=["turek_hron"])
+    base: dict[Text, Scalar] = Field(default_factory=dict,
                                     description="parameter values shared by all jobs",
                                     examples=[{"case": "CSM1"}])
-    vary: dict[str, list[Scalar]] = Field(description="parameter -> list of values",
+    vary: dict[Text, list[Scalar]] = Field(description="parameter -> list of values",
                                           examples=[{"order": [2, 3], "level": [0, 1]}])
 
 
 class JobRequest(_Strict):
     """``POST /jobs``: a single run."""
 
-    scene: str = Field(examples=["turek_hron"])
-    params: dict[str, Scalar] = Field(default_factory=dict, examples=[{"case": "CSM1"}])
+    scene: Text = Field(examples=["turek_hron"])
+    params: dict[Text, Scalar] = Field(default_factory=dict, examples=[{"case": "CSM1"}])
 
 
 class SweepCreated(BaseModel):
