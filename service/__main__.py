@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 
 from .config import parse
@@ -11,6 +12,7 @@ from .store import DataDirInUse, lock_data_dir
 def main(argv: list[str] | None = None) -> int:
     """Parse the flags, lock the data directory and serve until interrupted."""
     settings = parse(argv)
+    os.umask(0o077)  # the database, results and logs readable by this user only
     try:
         fd = lock_data_dir(settings.data_dir)
     except DataDirInUse as exc:

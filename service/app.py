@@ -4,13 +4,12 @@ from __future__ import annotations
 
 from contextlib import asynccontextmanager
 
-from fastapi import Depends, FastAPI, Request
-from fastapi.responses import JSONResponse
+from fastapi import Depends, FastAPI
 
+from . import guard
 from .config import Settings
 from .deps import require_token
 from .executors import make_executor
-from .planning import RequestError
 from .routes import health, jobs, scenes, sweeps
 from .store import DataDirInUse, Store, lock_data_dir
 
@@ -42,16 +41,14 @@ def create_app(settings: Settings, lock: bool = True) -> FastAPI:
                               "them and fetch their tables and HDF5 results.",
                   version="0.1.0", lifespan=lifespan)
     app.state.settings = settings
-    app.state.store = Store(settings.db_path)
+    app.state.store = Store(settings.db_path, timeout=settings.db_timeout_s)
     app.state.executor = make_executor(settings, app.state.store)
     guarded = [Depends(require_token)]
     app.include_router(health.router)
     for module in (scenes, sweeps, jobs):
         app.include_router(module.router, dependencies=guarded)
 
-    @app.exception_handler(RequestError)
-    async def invalid_request(request: Request, exc: RequestError) -> JSONResponse:
-        return JSONResponse(status_code=422, content={"detail": [exc.to_dict()]})
+    guard.install(app, settings)  # Host, Origin, body size, token; 4xx/5xx answers
 
     return app
 

@@ -219,9 +219,9 @@ class EmbeddedService:
         cmd = [sys.executable, "-m", "service", "--host", "127.0.0.1", "--port", str(self.port),
                "--data-dir", str(self.data_dir), "--workers", str(self.workers),
                "--log-level", "warning", *self.args]
-        if self.token:
-            cmd += ["--token", self.token]
         env = dict(os.environ if self.env is None else self.env)
+        if self.token:
+            env["FSI_TOKEN"] = self.token  # not on the command line, where ps shows it
         root = str(Path(__file__).resolve().parents[1])
         env["PYTHONPATH"] = (env["PYTHONPATH"] + os.pathsep if env.get("PYTHONPATH") else "") + root
         self.data_dir.mkdir(parents=True, exist_ok=True)

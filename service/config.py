@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import ipaddress
 import os
+import sys
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, fields
 from pathlib import Path
@@ -29,12 +30,16 @@ class Settings:
     executor: str = "local"
     scheduler: str | None = None
     token: str | None = None
+    token_file: Path | None = None
     threads: int = 1
     max_attempts: int = 3
     max_sweep_jobs: int = 1000
     cancel_grace_s: float = 5.0
     checkpoint_every_s: float = 60.0
     log_level: str = "info"
+    max_body_bytes: int = 1_048_576
+    max_queued_jobs: int = 10_000
+    db_timeout_s: float = 10.0
 
     @property
     def db_path(self) -> Path:
@@ -118,7 +123,10 @@ _OPTIONS: dict[str, tuple[Callable[[str], Any], str]] = {
                  "Dask cluster (default local)"),
     "scheduler": (_nonempty, "Dask scheduler address, e.g. tcp://host:8786 (with --executor "
                   "dask)"),
-    "token": (_nonempty, "API token; requests must send 'Authorization: Bearer TOKEN'"),
+    "token": (_nonempty, "API token; requests must send 'Authorization: Bearer TOKEN' (prefer "
+              "FSI_TOKEN or --token-file: a command line can be read by other users)"),
+    "token_file": (Path, "file holding the API token (read at start, surrounding white space "
+                   "stripped)"),
     "threads": (_int_at_least(1), "threads per local worker process (default 1; more than "
                 "one enables NGSolve's TaskManager)"),
     "max_attempts": (_int_at_least(1), "attempts of a job whose worker died before it is "
@@ -131,6 +139,12 @@ _OPTIONS: dict[str, tuple[Callable[[str], Any], str]] = {
                            "stops or dies (local workers; default 60)"),
     "log_level": (_choice("critical", "error", "warning", "info", "debug"),
                   "uvicorn log level (default info)"),
+    "max_body_bytes": (_int_at_least(1024), "largest request body in bytes; a larger one is "
+                       "refused with 413 before it is read (default 1048576)"),
+    "max_queued_jobs": (_int_at_least(1), "most jobs waiting in the queue; a submission "
+                        "beyond it is refused with 429 (default 10000)"),
+    "db_timeout_s": (_positive_float, "seconds a request waits for a locked database before "
+                     "it is answered 503 (default 10)"),
 }
 
 
@@ -176,6 +190,18 @@ def parse(argv: Sequence[str] | None = None, env: Mapping[str, str] | None = Non
             values[name] = conv(raw)
         except ValueError:
             parser.error(f"{source}: invalid value {raw!r}; allowed is {conv.__doc__}")
+    if "token_file" in values:
+        if "token" in values:
+            parser.error("give the token once: --token/FSI_TOKEN or --token-file/FSI_TOKEN_FILE")
+        try:
+            values["token"] = values["token_file"].read_text().strip()
+        except (OSError, UnicodeDecodeError) as exc:
+            parser.error(f"--token-file: cannot read {values['token_file']}: {exc}")
+        if not values["token"]:
+            parser.error(f"--token-file: {values['token_file']} is empty")
+    elif args.token is not None:
+        print("python -m service: warning: --token on the command line can be read by other "
+              "users of this machine (ps); prefer FSI_TOKEN or --token-file", file=sys.stderr)
     settings = Settings(**values)
     problem = check(settings)
     if problem:

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import fcntl
 import json
+import math
 import os
 import sqlite3
 import threading
@@ -73,6 +74,39 @@ CREATE INDEX IF NOT EXISTS jobs_by_sweep ON jobs(sweep_id, idx);
 _JSON_COLUMNS = ("params", "varied", "headline", "quantities", "error", "base", "vary")
 
 
+class QueueFull(RuntimeError):
+    """A submission would put more than ``max_queued`` jobs in the queue."""
+
+
+def _json(value: Any) -> str:
+    """JSON text of a value, refusing NaN and Infinity (which JSON does not have)."""
+    return json.dumps(value, allow_nan=False)
+
+
+def _finite(value: Any) -> Any:
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(v) for v in value]
+    return value
+
+
+def _json_lenient(value: Any) -> str:
+    """JSON text of a solver's outcome: a NaN or infinite quantity is stored as null."""
+    return _json(_finite(value))
+
+
+def fsync_path(path: Path, directory: bool = False) -> None:
+    """Flush a file's (or a directory's entries') data to the disk."""
+    fd = os.open(path, os.O_RDONLY | (os.O_DIRECTORY if directory else 0))
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
 @dataclass(frozen=True)
 class JobSpec:
     """A validated job, ready to be queued."""
@@ -97,13 +131,30 @@ def new_id() -> str:
     return uuid.uuid4().hex
 
 
+def _loads(text: str) -> Any:
+    """A stored JSON value, made answerable: NaN and Infinity (which older versions could
+    store) read as ``None``, a lone surrogate as its ``\\udXXX`` escape."""
+    value = json.loads(text, parse_constant=lambda _name: None)
+    return _unicode(value) if "\\ud" in text.lower() else value
+
+
+def _unicode(value: Any) -> Any:
+    if isinstance(value, str):
+        return value.encode("utf-8", "backslashreplace").decode("utf-8")
+    if isinstance(value, dict):
+        return {_unicode(k): _unicode(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_unicode(v) for v in value]
+    return value
+
+
 def _row(row: sqlite3.Row | None) -> dict[str, Any] | None:
     if row is None:
         return None
     out = dict(row)
     for key in _JSON_COLUMNS:
         if key in out and out[key] is not None:
-            out[key] = json.loads(out[key])
+            out[key] = _loads(out[key])
     for key in ("has_result", "cancel_requested"):
         if key in out:
             out[key] = bool(out[key])
@@ -129,7 +180,7 @@ class Store:
                                    check_same_thread=False)
             conn.row_factory = sqlite3.Row
             conn.execute("PRAGMA journal_mode=WAL")
-            conn.execute("PRAGMA synchronous=NORMAL")
+            conn.execute("PRAGMA synchronous=FULL")  # a COMMIT is on the disk when it returns
             conn.execute(f"PRAGMA busy_timeout={int(self.timeout * 1000)}")
             conn.execute("PRAGMA foreign_keys=ON")
             self._local.conn = conn
@@ -155,21 +206,38 @@ class Store:
     # -- submission --------------------------------------------------------------------
 
     def create_sweep(self, scene: str, base: dict[str, Any], vary: dict[str, list[Any]],
-                     jobs: Sequence[JobSpec]) -> tuple[str, list[str]]:
-        """Queue a sweep and all its jobs in one transaction; returns (sweep id, job ids)."""
+                     jobs: Sequence[JobSpec], max_queued: int | None = None
+                     ) -> tuple[str, list[str]]:
+        """Queue a sweep and all its jobs in one transaction; returns (sweep id, job ids).
+
+        Raises :class:`QueueFull` (and queues nothing) when more than
+        ``max_queued`` jobs would then be queued.
+        """
         sweep_id = new_id()
         now = time.time()
         with self._transaction() as db:
+            self._check_room(db, len(jobs), max_queued)
             db.execute("INSERT INTO sweeps (id, scene, base, vary, created_at) "
                        "VALUES (?, ?, ?, ?, ?)",
-                       (sweep_id, scene, json.dumps(base), json.dumps(vary), now))
+                       (sweep_id, scene, _json(base), _json(vary), now))
             job_ids = [self._insert_job(db, spec, sweep_id, i, now) for i, spec in enumerate(jobs)]
         return sweep_id, job_ids
 
-    def create_job(self, spec: JobSpec) -> str:
-        """Queue a single job outside any sweep; returns its id."""
+    def create_job(self, spec: JobSpec, max_queued: int | None = None) -> str:
+        """Queue a single job outside any sweep; returns its id (see :meth:`create_sweep`)."""
         with self._transaction() as db:
+            self._check_room(db, 1, max_queued)
             return self._insert_job(db, spec, None, 0, time.time())
+
+    @staticmethod
+    def _check_room(db: sqlite3.Connection, adding: int, max_queued: int | None) -> None:
+        if max_queued is None:
+            return
+        queued = db.execute("SELECT COUNT(*) FROM jobs WHERE state = ?", (QUEUED,)).fetchone()[0]
+        if queued + adding > max_queued:
+            raise QueueFull(f"queue full: {queued} jobs queued, {adding} more would pass the "
+                            f"limit of {max_queued} queued jobs (--max-queued-jobs); retry "
+                            "when some have run")
 
     @staticmethod
     def _insert_job(db: sqlite3.Connection, spec: JobSpec, sweep_id: str | None, idx: int,
@@ -177,8 +245,8 @@ class Store:
         job_id = new_id()
         db.execute("INSERT INTO jobs (id, sweep_id, idx, scene, params, varied, headline, state, "
                    "created_at) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
-                   (job_id, sweep_id, idx, spec.scene, json.dumps(spec.params),
-                    json.dumps(spec.varied), json.dumps(list(spec.headline)), QUEUED, now))
+                   (job_id, sweep_id, idx, spec.scene, _json(spec.params),
+                    _json(spec.varied), _json(list(spec.headline)), QUEUED, now))
         return job_id
 
     # -- reading -----------------------------------------------------------------------
@@ -197,24 +265,42 @@ class Store:
         """The jobs of a sweep, in the order of the cartesian product."""
         return self._query("SELECT * FROM jobs WHERE sweep_id = ? ORDER BY idx", (sweep_id,))
 
-    def sweeps(self) -> list[dict[str, Any]]:
-        """All sweeps, newest first."""
-        return self._query("SELECT * FROM sweeps ORDER BY created_at DESC")
+    def sweeps(self, limit: int | None = None, before: int | None = None
+               ) -> list[dict[str, Any]]:
+        """Sweeps, newest first: at most ``limit``, those older than the cursor ``before``.
 
-    def sweep_counts(self) -> dict[str, dict[str, int]]:
-        """Per sweep id, the number of its jobs in each state."""
+        Each row has its ``cursor`` (its rowid): pass the last one as ``before``
+        for the next page.
+        """
+        where, args = ("WHERE rowid < ?", [before]) if before is not None else ("", [])
+        tail = " LIMIT ?" if limit is not None else ""
+        return self._query(f"SELECT rowid AS cursor, * FROM sweeps {where} ORDER BY rowid DESC"
+                           + tail, [*args, *([limit] if limit is not None else [])])
+
+    def sweep_counts(self, sweep_ids: Sequence[str] | None = None) -> dict[str, dict[str, int]]:
+        """Per sweep id (all, or those of ``sweep_ids``), the number of its jobs in each state."""
         out: dict[str, dict[str, int]] = {}
+        if sweep_ids is not None and not sweep_ids:
+            return out
+        where = ("sweep_id IN (" + ",".join("?" * len(sweep_ids)) + ")"
+                 if sweep_ids is not None else "sweep_id IS NOT NULL")
         for r in self._conn().execute("SELECT sweep_id, state, COUNT(*) FROM jobs "
-                                      "WHERE sweep_id IS NOT NULL GROUP BY sweep_id, state"):
+                                      f"WHERE {where} GROUP BY sweep_id, state",
+                                      list(sweep_ids or ())):
             out.setdefault(r[0], {})[r[1]] = r[2]
         return out
 
-    def jobs(self, state: str | None = None, limit: int = 1000) -> list[dict[str, Any]]:
-        """Jobs, oldest first, optionally only those in ``state``."""
-        if state is None:
-            return self._query("SELECT * FROM jobs ORDER BY seq LIMIT ?", (limit,))
-        return self._query("SELECT * FROM jobs WHERE state = ? ORDER BY seq LIMIT ?",
-                           (state, limit))
+    def jobs(self, state: str | None = None, limit: int = 1000, after: int | None = None
+             ) -> list[dict[str, Any]]:
+        """Jobs, oldest first, optionally only those in ``state``, only those after the
+        cursor ``after`` (a job's ``seq``: pass the last one for the next page)."""
+        where = ["seq > ?"] if after is not None else []
+        args: list[Any] = [after] if after is not None else []
+        if state is not None:
+            where.append("state = ?")
+            args.append(state)
+        clause = ("WHERE " + " AND ".join(where)) if where else ""
+        return self._query(f"SELECT * FROM jobs {clause} ORDER BY seq LIMIT ?", [*args, limit])
 
     def state_counts(self) -> dict[str, int]:
         """Number of jobs in each state."""
@@ -273,12 +359,14 @@ class Store:
                 if has_file:
                     tmp_file.unlink()
                 return False
-            if has_file:
+            if has_file:  # on the disk, file and name, before the COMMIT acknowledges it
+                fsync_path(tmp_file)
                 os.replace(tmp_file, result_file)
+                fsync_path(result_file.parent, directory=True)
             db.execute("UPDATE jobs SET state = ?, quantities = ?, error = ?, wall_time_s = ?, "
                        "ndof = ?, has_result = ?, finished_at = ? WHERE id = ?",
-                       (outcome["state"], json.dumps(outcome.get("quantities")),
-                        json.dumps(outcome.get("error")), outcome.get("wall_time_s"),
+                       (outcome["state"], _json_lenient(outcome.get("quantities")),
+                        _json_lenient(outcome.get("error")), outcome.get("wall_time_s"),
                         outcome.get("ndof"), int(has_file), time.time(), lease.job_id))
             return True
 
@@ -392,6 +480,13 @@ class _Transaction:
         self.conn.execute("ROLLBACK" if exc_type else "COMMIT")
 
 
+def private_dir(path: Path) -> Path:
+    """Create ``path`` if needed and make it readable by its owner only (0700)."""
+    path.mkdir(parents=True, exist_ok=True, mode=0o700)
+    os.chmod(path, 0o700)
+    return path
+
+
 class DataDirInUse(RuntimeError):
     """Another service process holds the data directory."""
 
@@ -402,8 +497,8 @@ def lock_data_dir(data_dir: Path) -> int:
     The lock is released by the operating system when the process ends, also
     after ``kill -9``, so a restarted service can take it again.
     """
-    data_dir.mkdir(parents=True, exist_ok=True)
-    fd = os.open(data_dir / "service.lock", os.O_RDWR | os.O_CREAT, 0o644)
+    private_dir(data_dir)
+    fd = os.open(data_dir / "service.lock", os.O_RDWR | os.O_CREAT, 0o600)
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except BlockingIOError:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from fastapi import APIRouter, HTTPException, Query
+from fastapi import APIRouter, HTTPException, Query, Response
 from fastapi.responses import FileResponse
 
 from ..deps import SettingsDep, StoreDep
@@ -25,17 +25,29 @@ def load_job(store: Store, job_id: str) -> dict:
 
 
 @router.post("/jobs", status_code=201, response_model=JobCreated)
-def submit_job(body: JobRequest, store: StoreDep) -> dict:
+def submit_job(body: JobRequest, store: StoreDep, settings: SettingsDep) -> dict:
     """Queue a single run after validating its parameters (422 if the scene rejects them)."""
-    job_id = store.create_job(plan_job(body.scene, body.params))
+    job_id = store.create_job(plan_job(body.scene, body.params),
+                              max_queued=settings.max_queued_jobs)
     return {"id": job_id, "state": "queued"}
 
 
 @router.get("/jobs", response_model=list[JobInfo])
-def list_jobs(store: StoreDep, state: State | None = None,
-              limit: Annotated[int, Query(ge=1, le=10000)] = 1000) -> list[dict]:
-    """Jobs, oldest first, optionally only those in ``state``."""
-    return [job_view(j) for j in store.jobs(state, limit)]
+def list_jobs(store: StoreDep, response: Response, state: State | None = None,
+              limit: Annotated[int, Query(ge=1, le=10000)] = 1000,
+              cursor: Annotated[str | None, Query(max_length=20, pattern=r"^[0-9]+$",
+                                                  description="the Next-Cursor header of the "
+                                                  "previous page")] = None) -> list[dict]:
+    """Jobs, oldest first, optionally only those in ``state``, a page of ``limit``.
+
+    When there are more, the ``Next-Cursor`` header holds the ``cursor`` of
+    the next page.
+    """
+    rows = store.jobs(state, limit + 1, None if cursor is None else int(cursor))
+    if len(rows) > limit:
+        rows = rows[:limit]
+        response.headers["Next-Cursor"] = str(rows[-1]["seq"])
+    return [job_view(j) for j in rows]
 
 
 @router.get("/jobs/{job_id}", response_model=JobInfo)

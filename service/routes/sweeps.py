@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Annotated, Literal
 
-from fastapi import APIRouter, HTTPException
+from fastapi import APIRouter, HTTPException, Query, Response
 from fastapi.responses import PlainTextResponse
 
 from ..deps import SettingsDep, StoreDep
@@ -32,15 +32,29 @@ def submit_sweep(body: SweepRequest, store: StoreDep,
     Every job is validated first; any bad value answers 422 and nothing is queued.
     """
     jobs = plan_sweep(body.scene, body.base, body.vary, settings.max_sweep_jobs)
-    sweep_id, job_ids = store.create_sweep(body.scene, body.base, body.vary, jobs)
+    sweep_id, job_ids = store.create_sweep(body.scene, body.base, body.vary, jobs,
+                                           max_queued=settings.max_queued_jobs)
     return {"id": sweep_id, "job_ids": job_ids, "total": len(job_ids)}
 
 
 @router.get("/sweeps", response_model=list[SweepSummary])
-def list_sweeps(store: StoreDep) -> list[dict]:
-    """All sweeps, newest first, with their state and job counts."""
-    counts = store.sweep_counts()
-    return [sweep_summary(s, counts.get(s["id"], {})) for s in store.sweeps()]
+def list_sweeps(store: StoreDep, response: Response,
+                limit: Annotated[int, Query(ge=1, le=1000, description="most sweeps listed")]
+                = 100,
+                cursor: Annotated[str | None, Query(max_length=20, pattern=r"^[0-9]+$",
+                                                    description="the Next-Cursor header of the "
+                                                    "previous page")] = None) -> list[dict]:
+    """Sweeps, newest first, with their state and job counts, a page of ``limit``.
+
+    When there are more, the ``Next-Cursor`` header holds the ``cursor`` of
+    the next page.
+    """
+    rows = store.sweeps(limit + 1, None if cursor is None else int(cursor))
+    page = rows[:limit]
+    if len(rows) > limit:
+        response.headers["Next-Cursor"] = str(page[-1]["cursor"])
+    counts = store.sweep_counts([s["id"] for s in page])
+    return [sweep_summary(s, counts.get(s["id"], {})) for s in page]
 
 
 @router.get("/sweeps/{sweep_id}", response_model=SweepInfo)
