@@ -88,15 +88,50 @@ def execute(scene_name: str, params: dict[str, Any], result_file: Path,
                                "wall_time_s": time.perf_counter() - start}
     if result is not None:
         summary = result.summary()
-        result_file.parent.mkdir(parents=True, exist_ok=True)
-        result.to_hdf5(result_file)
         outcome.update(quantities=summary["quantities"], ndof=summary["ndof"])
         if summary["wall_time_s"] is not None:
             outcome["wall_time_s"] = summary["wall_time_s"]
         if summary["status"] != "succeeded":
             outcome["state"] = "failed"
             outcome["error"] = error or {"reason": "failed", "message": "the run reported failure"}
+        try:
+            write_result(result, result_file)
+        except Exception as exc:  # a full disk, a missing directory: the job fails, not the worker
+            outcome.update(state="failed", error=write_failed(exc, outcome["error"]))
     return outcome
+
+
+RESULT_WRITE_FAILED = "result_write_failed"
+
+
+def write_failed(exc: BaseException, error: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The typed reason of a job whose result could not be written (keeping the solver's)."""
+    out = {"reason": RESULT_WRITE_FAILED,
+           "message": f"writing the result failed: {type(exc).__name__}: {exc}"[:500]}
+    if error:
+        out["solver_error"] = error
+    return out
+
+
+def write_result(result, result_file: Path) -> None:
+    """Write ``result`` to ``result_file`` (HDF5) and flush it to the disk.
+
+    On failure the partial file is removed and the exception raised again.
+    """
+    try:
+        result_file.parent.mkdir(parents=True, exist_ok=True)
+        result.to_hdf5(result_file)
+        fd = os.open(result_file, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+    except BaseException:
+        try:
+            result_file.unlink(missing_ok=True)
+        except OSError:
+            pass
+        raise
 
 
 def _run(scene, cfg, progress, out_dir, threads: int):

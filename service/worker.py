@@ -17,8 +17,8 @@ import threading
 import time
 from pathlib import Path
 
-from .runner import Throttled, execute, limit_threads
-from .store import CANCELLED, Lease, Store
+from .runner import Throttled, execute, limit_threads, write_failed
+from .store import CANCELLED, FAILED, Lease, Store
 
 
 class Worker:
@@ -69,7 +69,12 @@ class Worker:
             tmp.unlink(missing_ok=True)
             self.store.release(lease)
             return
-        self.store.finish(lease, outcome, tmp, final)
+        try:
+            self.store.finish(lease, outcome, tmp, final)
+        except OSError as exc:  # renaming or flushing the result failed: fail the job only
+            tmp.unlink(missing_ok=True)
+            self.store.finish(lease, {**outcome, "state": FAILED,
+                                      "error": write_failed(exc, outcome.get("error"))})
         checkpoint.unlink(missing_ok=True)
 
 
