@@ -225,7 +225,7 @@ class EmbeddedService:
         root = str(Path(__file__).resolve().parents[1])
         env["PYTHONPATH"] = (env["PYTHONPATH"] + os.pathsep if env.get("PYTHONPATH") else "") + root
         self.data_dir.mkdir(parents=True, exist_ok=True)
-        with open(self.log, "ab") as log:
+        with open(self.log, "ab", opener=lambda p, f: os.open(p, f, 0o600)) as log:
             self.proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env,
                                          stdin=subprocess.DEVNULL)
         self._wait_healthy()

@@ -26,8 +26,10 @@ from typing import Any
 from urllib.parse import urlsplit
 
 from fastapi import FastAPI, HTTPException, Request
+from fastapi.exception_handlers import http_exception_handler
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
+from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from .config import Settings, is_loopback
 from .planning import RequestError, shorten
@@ -99,9 +101,10 @@ class Guard:
                                      f"allowed are {settings.host} and loopback names "
                                      "(localhost, 127.0.0.1, ::1)")
             origin = headers.get(b"origin")
-            if method in UNSAFE_METHODS and origin is not None and not origin_allowed(
-                    origin.decode("latin-1"), settings.host):
-                return await _answer(scope, send, 403, f"Origin {shorten(origin.decode('latin-1'))!r} "
+            origin_text = None if origin is None else origin.decode("latin-1")
+            if method in UNSAFE_METHODS and origin_text is not None and not origin_allowed(
+                    origin_text, settings.host):
+                return await _answer(scope, send, 403, f"Origin {shorten(origin_text)!r} "
                                      "refused: state-changing requests are allowed from "
                                      "loopback origins only")
         limit = settings.max_body_bytes
@@ -180,6 +183,21 @@ def install(app: FastAPI, settings: Settings) -> None:
     @app.exception_handler(RequestValidationError)
     async def invalid_body(request: Request, exc: RequestValidationError) -> JSONResponse:
         return JSONResponse(status_code=422, content={"detail": validation_detail(exc.errors())})
+
+    @app.exception_handler(StarletteHTTPException)
+    async def http_error(request: Request, exc: StarletteHTTPException):
+        cause = exc.__cause__
+        if exc.status_code == 400 and isinstance(cause, (ValueError, RecursionError)):
+            # FastAPI could not parse the body: say what in it is not allowed
+            why = ("an integer of more than 4300 digits" if "digits" in str(cause)
+                   else "nesting too deep" if isinstance(cause, RecursionError)
+                   else shorten(f"{type(cause).__name__}: {cause}", 200))
+            return JSONResponse(status_code=422, content={"detail": [{
+                "loc": ["body"], "msg": f"the body is not JSON the service reads: {why}",
+                "type": "json_invalid", "param": None,
+                "allowed": "a JSON object with integers of at most 4300 digits and at "
+                           "most a few hundred levels of nesting"}]})
+        return await http_exception_handler(request, exc)
 
     @app.exception_handler(QueueFull)
     async def queue_full(request: Request, exc: QueueFull) -> JSONResponse:

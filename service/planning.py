@@ -71,13 +71,14 @@ def scenes() -> dict:
 
 def find_scene(name: str):
     """The scene called ``name``; :class:`RequestError` at ``scene`` otherwise."""
-    from workbench.errors import InputError
+    from workbench.errors import InputError, short_repr
     from workbench.scene import get_scene
 
     try:
         return get_scene(name)
     except InputError as err:
-        raise RequestError(["scene"], f"unknown scene {name!r}: allowed is {err.allowed}",
+        raise RequestError(["scene"], f"unknown scene {short_repr(name)}: allowed is "
+                           f"{err.allowed}",
                            "scene", name, err.allowed) from None
 
 
