@@ -11,6 +11,7 @@ from .config import Settings
 from .deps import require_token
 from .executors import make_executor
 from .routes import health, jobs, scenes, sweeps
+from .schemas import error_responses
 from .store import DataDirInUse, Store, lock_data_dir
 
 
@@ -44,9 +45,10 @@ def create_app(settings: Settings, lock: bool = True) -> FastAPI:
     app.state.store = Store(settings.db_path, timeout=settings.db_timeout_s)
     app.state.executor = make_executor(settings, app.state.store)
     guarded = [Depends(require_token)]
-    app.include_router(health.router)
+    app.include_router(health.router, responses=error_responses(400, 503))
     for module in (scenes, sweeps, jobs):
-        app.include_router(module.router, dependencies=guarded)
+        app.include_router(module.router, dependencies=guarded,
+                           responses=error_responses(400, 401, 403, 413, 422, 503))
 
     guard.install(app, settings)  # Host, Origin, body size, token; 4xx/5xx answers
 

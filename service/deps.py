@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
+import hashlib
+import json
 import secrets
 from typing import Annotated
 
-from fastapi import Depends, HTTPException, Request
+from fastapi import Depends, Header, HTTPException, Request
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
 from .config import Settings
-from .store import Store
+from .store import Idempotency, Store
 
 _bearer = HTTPBearer(auto_error=False, description="the service's API token (--token)")
 
@@ -39,3 +41,17 @@ def require_token(request: Request,
 
 StoreDep = Annotated[Store, Depends(get_store)]
 SettingsDep = Annotated[Settings, Depends(get_settings)]
+
+
+IdempotencyKey = Annotated[str | None, Header(
+    alias="Idempotency-Key", min_length=1, max_length=200, pattern=r"^[!-~]+$",
+    description="any unique string (printable ASCII, at most 200 characters): a retry with "
+                "the same key and body gets the first answer again, nothing is queued twice")]
+
+
+def idempotency(key: str | None, route: str, body) -> Idempotency | None:
+    """The :class:`Idempotency` of a submission (``None`` without a key)."""
+    if key is None:
+        return None
+    text = json.dumps([route, body.model_dump(mode="json")], sort_keys=True)
+    return Idempotency(key, hashlib.sha256(text.encode()).hexdigest())

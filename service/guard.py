@@ -33,7 +33,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from .config import Settings, is_loopback
 from .planning import RequestError, shorten
-from .store import QueueFull
+from .store import KeyReused, QueueFull
 
 #: Methods that change state (a foreign Origin is refused for them).
 UNSAFE_METHODS = frozenset({"POST", "PUT", "PATCH", "DELETE"})
@@ -198,6 +198,13 @@ def install(app: FastAPI, settings: Settings) -> None:
                 "allowed": "a JSON object with integers of at most 4300 digits and at "
                            "most a few hundred levels of nesting"}]})
         return await http_exception_handler(request, exc)
+
+    @app.exception_handler(KeyReused)
+    async def key_reused(request: Request, exc: KeyReused) -> JSONResponse:
+        return JSONResponse(status_code=422, content={"detail": [{
+            "loc": ["header", "Idempotency-Key"], "msg": str(exc), "type": "key_reused",
+            "param": "Idempotency-Key", "value": shorten(request.headers.get("idempotency-key")),
+            "allowed": "a key not used before, or the same request again"}]})
 
     @app.exception_handler(QueueFull)
     async def queue_full(request: Request, exc: QueueFull) -> JSONResponse:

@@ -218,3 +218,49 @@ class Health(BaseModel):
     status: str
     executor: dict[str, Any]
     jobs: dict[str, int]
+
+
+class ErrorEntry(BaseModel):
+    """One problem of a 422 answer: where, what, the value (cut short) and what is allowed."""
+
+    loc: list[str | int] = Field(description="where: ['body', 'vary', 'order', 2]")
+    msg: str
+    type: str
+    param: str | int | None = None
+    value: Any = None
+    allowed: str | None = None
+
+
+class ValidationProblem(BaseModel):
+    """A 422 answer: the request is well-formed HTTP but not an allowed value."""
+
+    detail: list[ErrorEntry]
+
+
+class Problem(BaseModel):
+    """An error answer with a message."""
+
+    detail: str
+
+
+_RETRY_AFTER = {"Retry-After": {"description": "seconds to wait before trying again",
+                                "schema": {"type": "integer"}}}
+_ERRORS: dict[int, dict[str, Any]] = {
+    400: {"model": Problem, "description": "a Host header that is neither the bound address "
+          "nor a loopback name (tokenless service), or a bad Content-Length"},
+    401: {"model": Problem, "description": "missing or invalid API token (--token)"},
+    403: {"model": Problem, "description": "a state-changing request from a foreign Origin "
+          "(tokenless service)"},
+    404: {"model": Problem, "description": "no such sweep, job or result"},
+    413: {"model": Problem, "description": "request body over --max-body-bytes"},
+    422: {"model": ValidationProblem, "description": "a value that is not allowed"},
+    429: {"model": Problem, "description": "the queue holds --max-queued-jobs jobs",
+          "headers": _RETRY_AFTER},
+    503: {"model": Problem, "description": "the database is locked or unavailable",
+          "headers": _RETRY_AFTER},
+}
+
+
+def error_responses(*codes: int) -> dict[int | str, dict[str, Any]]:
+    """OpenAPI ``responses`` of the given error status codes."""
+    return {code: _ERRORS[code] for code in codes}

@@ -69,6 +69,12 @@ CREATE TABLE IF NOT EXISTS jobs (
 );
 CREATE INDEX IF NOT EXISTS jobs_by_state ON jobs(state, seq);
 CREATE INDEX IF NOT EXISTS jobs_by_sweep ON jobs(sweep_id, idx);
+CREATE TABLE IF NOT EXISTS idempotency (
+    key TEXT PRIMARY KEY,
+    request TEXT NOT NULL,
+    answer TEXT NOT NULL,
+    created_at REAL NOT NULL
+);
 """
 
 _JSON_COLUMNS = ("params", "varied", "headline", "quantities", "error", "base", "vary")
@@ -105,6 +111,18 @@ def fsync_path(path: Path, directory: bool = False) -> None:
         os.fsync(fd)
     finally:
         os.close(fd)
+
+
+class KeyReused(ValueError):
+    """An ``Idempotency-Key`` sent again with a different request."""
+
+
+@dataclass(frozen=True)
+class Idempotency:
+    """An ``Idempotency-Key`` with a digest of the request (route and body) it came with."""
+
+    key: str
+    request: str
 
 
 @dataclass(frozen=True)
@@ -206,28 +224,62 @@ class Store:
     # -- submission --------------------------------------------------------------------
 
     def create_sweep(self, scene: str, base: dict[str, Any], vary: dict[str, list[Any]],
-                     jobs: Sequence[JobSpec], max_queued: int | None = None
-                     ) -> tuple[str, list[str]]:
+                     jobs: Sequence[JobSpec], max_queued: int | None = None,
+                     idempotency: Idempotency | None = None) -> tuple[str, list[str]]:
         """Queue a sweep and all its jobs in one transaction; returns (sweep id, job ids).
 
         Raises :class:`QueueFull` (and queues nothing) when more than
-        ``max_queued`` jobs would then be queued.
+        ``max_queued`` jobs would then be queued.  With ``idempotency`` a key
+        already stored with the same request returns the first answer again
+        (and queues nothing); with another request it raises :class:`KeyReused`.
         """
         sweep_id = new_id()
         now = time.time()
         with self._transaction() as db:
+            prior = self._recall(db, idempotency)
+            if prior is not None:
+                return prior["id"], prior["job_ids"]
             self._check_room(db, len(jobs), max_queued)
             db.execute("INSERT INTO sweeps (id, scene, base, vary, created_at) "
                        "VALUES (?, ?, ?, ?, ?)",
                        (sweep_id, scene, _json(base), _json(vary), now))
             job_ids = [self._insert_job(db, spec, sweep_id, i, now) for i, spec in enumerate(jobs)]
+            self._remember(db, idempotency, {"id": sweep_id, "job_ids": job_ids}, now)
         return sweep_id, job_ids
 
-    def create_job(self, spec: JobSpec, max_queued: int | None = None) -> str:
+    def create_job(self, spec: JobSpec, max_queued: int | None = None,
+                   idempotency: Idempotency | None = None) -> str:
         """Queue a single job outside any sweep; returns its id (see :meth:`create_sweep`)."""
         with self._transaction() as db:
+            prior = self._recall(db, idempotency)
+            if prior is not None:
+                return prior["id"]
             self._check_room(db, 1, max_queued)
-            return self._insert_job(db, spec, None, 0, time.time())
+            now = time.time()
+            job_id = self._insert_job(db, spec, None, 0, now)
+            self._remember(db, idempotency, {"id": job_id}, now)
+            return job_id
+
+    @staticmethod
+    def _recall(db: sqlite3.Connection, idempotency: Idempotency | None) -> dict | None:
+        if idempotency is None:
+            return None
+        row = db.execute("SELECT request, answer FROM idempotency WHERE key = ?",
+                         (idempotency.key,)).fetchone()
+        if row is None:
+            return None
+        if row[0] != idempotency.request:
+            raise KeyReused("this Idempotency-Key was sent before with a different request; "
+                            "use a new key for a new request")
+        return json.loads(row[1])
+
+    @staticmethod
+    def _remember(db: sqlite3.Connection, idempotency: Idempotency | None, answer: dict,
+                  now: float) -> None:
+        if idempotency is not None:
+            db.execute("INSERT INTO idempotency (key, request, answer, created_at) "
+                       "VALUES (?, ?, ?, ?)", (idempotency.key, idempotency.request,
+                                               _json(answer), now))
 
     @staticmethod
     def _check_room(db: sqlite3.Connection, adding: int, max_queued: int | None) -> None:

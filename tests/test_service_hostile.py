@@ -509,3 +509,43 @@ def test_failure_writing_a_result_fails_the_job_and_keeps_the_worker(start_servi
         assert job["state"] == "succeeded" and job["result"]
         after = api.get("/healthz").json()["executor"]["workers"][0]
         assert (after["id"], after["pid"]) == (worker["id"], worker["pid"])
+
+
+# -- 5. retries and the schema -----------------------------------------------------------------
+
+def test_idempotency_key_returns_the_first_answer(api):
+    sweep = {"scene": "turek_hron", "base": STEADY, "vary": {"order": [2, 3]}}
+    before = queued(api)
+    key = {"Idempotency-Key": f"sweep-{time.time()}"}
+    first = api.post("/sweeps", json=sweep, headers=key)
+    again = api.post("/sweeps", json=sweep, headers=key)
+    assert first.status_code == again.status_code == 201
+    assert first.json() == again.json()
+    assert queued(api) == before + 2
+    other = api.post("/sweeps", json={**sweep, "vary": {"order": [4]}}, headers=key)
+    entry = detail_of(other)[0]
+    assert entry["loc"] == ["header", "Idempotency-Key"] and entry["allowed"]
+    job = {"scene": "turek_hron", "params": STEADY}
+    key = {"Idempotency-Key": f"job-{time.time()}"}
+    answers = [api.post("/jobs", json=job, headers=key) for _ in range(3)]
+    assert len({a.json()["id"] for a in answers}) == 1
+    assert api.post("/jobs", json=job, headers={"Idempotency-Key": "x" * 201}
+                    ).status_code == 422
+    assert queued(api) == before + 3
+    api.post(f"/sweeps/{first.json()['id']}/cancel")
+    api.post(f"/jobs/{answers[0].json()['id']}/cancel")
+
+
+def test_openapi_lists_the_error_answers(api):
+    spec = api.get("/openapi.json").json()
+    paths = spec["paths"]
+    for method, path in (("post", "/sweeps"), ("post", "/jobs")):
+        assert set(paths[path][method]["responses"]) >= {
+            "201", "400", "401", "403", "413", "422", "429", "503"}
+    for method, path in (("get", "/sweeps/{sweep_id}"), ("get", "/jobs/{job_id}"),
+                         ("post", "/jobs/{job_id}/cancel"), ("get", "/jobs/{job_id}/result")):
+        assert {"404", "422", "503"} <= set(paths[path][method]["responses"])
+    assert "Retry-After" in paths["/jobs"]["post"]["responses"]["429"]["headers"]
+    assert "ErrorEntry" in spec["components"]["schemas"]
+    params = {p["name"] for p in paths["/sweeps"]["get"]["parameters"]}
+    assert {"limit", "cursor"} <= params

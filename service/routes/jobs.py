@@ -7,9 +7,9 @@ from typing import Annotated
 from fastapi import APIRouter, HTTPException, Query, Response
 from fastapi.responses import FileResponse
 
-from ..deps import SettingsDep, StoreDep
+from ..deps import IdempotencyKey, SettingsDep, StoreDep, idempotency
 from ..planning import plan_job
-from ..schemas import JobCreated, JobInfo, JobRequest, State
+from ..schemas import JobCreated, JobInfo, JobRequest, State, error_responses
 from ..store import Store
 from ..views import job_view
 
@@ -24,11 +24,17 @@ def load_job(store: Store, job_id: str) -> dict:
     return job
 
 
-@router.post("/jobs", status_code=201, response_model=JobCreated)
-def submit_job(body: JobRequest, store: StoreDep, settings: SettingsDep) -> dict:
-    """Queue a single run after validating its parameters (422 if the scene rejects them)."""
+@router.post("/jobs", status_code=201, response_model=JobCreated,
+             responses=error_responses(429))
+def submit_job(body: JobRequest, store: StoreDep, settings: SettingsDep,
+               idempotency_key: IdempotencyKey = None) -> dict:
+    """Queue a single run after validating its parameters (422 if the scene rejects them).
+
+    A retry with the same ``Idempotency-Key`` gets the first answer.
+    """
     job_id = store.create_job(plan_job(body.scene, body.params),
-                              max_queued=settings.max_queued_jobs)
+                              max_queued=settings.max_queued_jobs,
+                              idempotency=idempotency(idempotency_key, "POST /jobs", body))
     return {"id": job_id, "state": "queued"}
 
 
@@ -50,14 +56,14 @@ def list_jobs(store: StoreDep, response: Response, state: State | None = None,
     return [job_view(j) for j in rows]
 
 
-@router.get("/jobs/{job_id}", response_model=JobInfo)
+@router.get("/jobs/{job_id}", response_model=JobInfo, responses=error_responses(404))
 def get_job(job_id: str, store: StoreDep) -> dict:
     """A job's state, progress, quantities and error."""
     return job_view(load_job(store, job_id))
 
 
 @router.get("/jobs/{job_id}/result", response_class=FileResponse,
-            responses={200: {"content": {"application/x-hdf5": {}}}})
+            responses={200: {"content": {"application/x-hdf5": {}}}, **error_responses(404)})
 def get_result(job_id: str, store: StoreDep,
                settings: SettingsDep) -> FileResponse:
     """The job's HDF5 result (a partial one for a failed job); 404 while there is none."""
@@ -70,7 +76,8 @@ def get_result(job_id: str, store: StoreDep,
     return FileResponse(path, media_type="application/x-hdf5", filename=f"{job['id']}.h5")
 
 
-@router.post("/jobs/{job_id}/cancel", response_model=JobInfo)
+@router.post("/jobs/{job_id}/cancel", response_model=JobInfo,
+             responses=error_responses(404))
 def cancel_job(job_id: str, store: StoreDep) -> dict:
     """Cancel a job: a queued one at once, a running one is stopped by its worker."""
     if store.cancel_job(job_id) is None:

@@ -7,9 +7,16 @@ from typing import Annotated, Literal
 from fastapi import APIRouter, HTTPException, Query, Response
 from fastapi.responses import PlainTextResponse
 
-from ..deps import SettingsDep, StoreDep
+from ..deps import IdempotencyKey, SettingsDep, StoreDep, idempotency
 from ..planning import plan_sweep
-from ..schemas import SweepCreated, SweepInfo, SweepRequest, SweepSummary, Table
+from ..schemas import (
+    SweepCreated,
+    SweepInfo,
+    SweepRequest,
+    SweepSummary,
+    Table,
+    error_responses,
+)
 from ..store import Store
 from ..views import sweep_summary, sweep_view, table, to_csv
 
@@ -24,16 +31,19 @@ def load_sweep(store: Store, sweep_id: str) -> tuple[dict, list[dict]]:
     return sweep, store.sweep_jobs(sweep_id)
 
 
-@router.post("/sweeps", status_code=201, response_model=SweepCreated)
-def submit_sweep(body: SweepRequest, store: StoreDep,
-                 settings: SettingsDep) -> dict:
+@router.post("/sweeps", status_code=201, response_model=SweepCreated,
+             responses=error_responses(429))
+def submit_sweep(body: SweepRequest, store: StoreDep, settings: SettingsDep,
+                 idempotency_key: IdempotencyKey = None) -> dict:
     """Queue the cartesian product of ``vary`` over ``base``.
 
-    Every job is validated first; any bad value answers 422 and nothing is queued.
+    Every job is validated first; any bad value answers 422 and nothing is
+    queued.  A retry with the same ``Idempotency-Key`` gets the first answer.
     """
     jobs = plan_sweep(body.scene, body.base, body.vary, settings.max_sweep_jobs)
-    sweep_id, job_ids = store.create_sweep(body.scene, body.base, body.vary, jobs,
-                                           max_queued=settings.max_queued_jobs)
+    sweep_id, job_ids = store.create_sweep(
+        body.scene, body.base, body.vary, jobs, max_queued=settings.max_queued_jobs,
+        idempotency=idempotency(idempotency_key, "POST /sweeps", body))
     return {"id": sweep_id, "job_ids": job_ids, "total": len(job_ids)}
 
 
@@ -57,14 +67,14 @@ def list_sweeps(store: StoreDep, response: Response,
     return [sweep_summary(s, counts.get(s["id"], {})) for s in page]
 
 
-@router.get("/sweeps/{sweep_id}", response_model=SweepInfo)
+@router.get("/sweeps/{sweep_id}", response_model=SweepInfo, responses=error_responses(404))
 def get_sweep(sweep_id: str, store: StoreDep) -> dict:
     """State, progress (jobs done / total, each running job's simulated time) and errors."""
     return sweep_view(*load_sweep(store, sweep_id))
 
 
 @router.get("/sweeps/{sweep_id}/table", response_model=Table,
-            responses={200: {"content": {"text/csv": {}}}})
+            responses={200: {"content": {"text/csv": {}}}, **error_responses(404)})
 def get_table(sweep_id: str, store: StoreDep, format: Literal["json", "csv"] = "json"):
     """One row per job: varied parameters, headline quantities, status, wall time, job id."""
     columns, rows = table(*load_sweep(store, sweep_id))
@@ -73,7 +83,8 @@ def get_table(sweep_id: str, store: StoreDep, format: Literal["json", "csv"] = "
     return {"sweep_id": sweep_id, "columns": columns, "rows": rows}
 
 
-@router.post("/sweeps/{sweep_id}/cancel", response_model=SweepInfo)
+@router.post("/sweeps/{sweep_id}/cancel", response_model=SweepInfo,
+             responses=error_responses(404))
 def cancel_sweep(sweep_id: str, store: StoreDep) -> dict:
     """Cancel every unfinished job of the sweep (running ones are stopped)."""
     if not store.cancel_sweep(sweep_id):
