@@ -47,6 +47,9 @@ class Client:
 
     def request(self, method: str, path: str, body: Any = None) -> bytes:
         """Send a request; returns the raw answer body, raises :class:`ServiceError`."""
+        return self._send(method, path, body)[0]
+
+    def _send(self, method: str, path: str, body: Any = None) -> tuple[bytes, Any]:
         headers = {"Accept": "application/json"}
         data = None
         if body is not None:
@@ -57,7 +60,7 @@ class Client:
         req = urllib.request.Request(self.url + path, data=data, method=method, headers=headers)
         try:
             with urllib.request.urlopen(req, timeout=self.timeout) as answer:
-                return answer.read()
+                return answer.read(), answer.headers
         except urllib.error.HTTPError as err:
             text = err.read().decode(errors="replace")
             try:
@@ -90,8 +93,22 @@ class Client:
         return self._json("GET", f"/sweeps/{sweep_id}")
 
     def sweeps(self) -> list[dict]:
-        """``GET /sweeps``."""
-        return self._json("GET", "/sweeps")
+        """``GET /sweeps``: all sweeps, newest first (following the pages)."""
+        return self._all("/sweeps?limit=1000")
+
+    def jobs(self, state: str | None = None) -> list[dict]:
+        """``GET /jobs``: all jobs (or those in ``state``), oldest first."""
+        return self._all("/jobs?limit=1000" + (f"&state={state}" if state else ""))
+
+    def _all(self, path: str) -> list[dict]:
+        out: list[dict] = []
+        cursor = None
+        while True:
+            raw, headers = self._send("GET", path + (f"&cursor={cursor}" if cursor else ""))
+            out += json.loads(raw)
+            cursor = headers.get("Next-Cursor")
+            if not cursor:
+                return out
 
     def job(self, job_id: str) -> dict:
         """``GET /jobs/{id}``."""

@@ -549,3 +549,12 @@ def test_openapi_lists_the_error_answers(api):
     assert "ErrorEntry" in spec["components"]["schemas"]
     params = {p["name"] for p in paths["/sweeps"]["get"]["parameters"]}
     assert {"limit", "cursor"} <= params
+
+
+def test_client_follows_the_pages(start_service):  # noqa: F811
+    svc = start_service(workers=0)
+    client = svc.client()
+    ids = [client.submit_job("turek_hron", STEADY)["id"] for _ in range(3)]
+    assert [j["id"] for j in client.jobs()] == ids
+    assert [j["id"] for j in client._all("/jobs?limit=1")] == ids
+    assert client.jobs("running") == [] and client.sweeps() == []
