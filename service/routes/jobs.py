@@ -7,6 +7,8 @@ from typing import Annotated
 from fastapi import APIRouter, HTTPException, Query, Response
 from fastapi.responses import FileResponse
 
+from workbench.errors import short_repr
+
 from ..deps import IdempotencyKey, SettingsDep, StoreDep, idempotency
 from ..planning import plan_job
 from ..schemas import JobCreated, JobInfo, JobRequest, State, error_responses
@@ -20,7 +22,7 @@ def load_job(store: Store, job_id: str) -> dict:
     """The job ``job_id`` or 404."""
     job = store.job(job_id)
     if job is None:
-        raise HTTPException(status_code=404, detail=f"no job {job_id!r}")
+        raise HTTPException(status_code=404, detail=f"no job {short_repr(job_id)}")
     return job
 
 
@@ -71,7 +73,7 @@ def get_result(job_id: str, store: StoreDep,
     results = settings.results_dir.resolve()
     path = (results / f"{job['id']}.h5").resolve()
     if not job["has_result"] or path.parent != results or not path.is_file():
-        raise HTTPException(status_code=404, detail=f"job {job_id!r} has no result "
+        raise HTTPException(status_code=404, detail=f"job {short_repr(job_id)} has no result "
                             f"(state {job['state']})")
     return FileResponse(path, media_type="application/x-hdf5", filename=f"{job['id']}.h5")
 
@@ -81,5 +83,5 @@ def get_result(job_id: str, store: StoreDep,
 def cancel_job(job_id: str, store: StoreDep) -> dict:
     """Cancel a job: a queued one at once, a running one is stopped by its worker."""
     if store.cancel_job(job_id) is None:
-        raise HTTPException(status_code=404, detail=f"no job {job_id!r}")
+        raise HTTPException(status_code=404, detail=f"no job {short_repr(job_id)}")
     return job_view(load_job(store, job_id))

@@ -7,6 +7,8 @@ from typing import Annotated, Literal
 from fastapi import APIRouter, HTTPException, Query, Response
 from fastapi.responses import PlainTextResponse
 
+from workbench.errors import short_repr
+
 from ..deps import IdempotencyKey, SettingsDep, StoreDep, idempotency
 from ..planning import plan_sweep
 from ..schemas import (
@@ -27,7 +29,7 @@ def load_sweep(store: Store, sweep_id: str) -> tuple[dict, list[dict]]:
     """The sweep ``sweep_id`` and its jobs, or 404."""
     sweep = store.sweep(sweep_id)
     if sweep is None:
-        raise HTTPException(status_code=404, detail=f"no sweep {sweep_id!r}")
+        raise HTTPException(status_code=404, detail=f"no sweep {short_repr(sweep_id)}")
     return sweep, store.sweep_jobs(sweep_id)
 
 
@@ -88,5 +90,5 @@ def get_table(sweep_id: str, store: StoreDep, format: Literal["json", "csv"] = "
 def cancel_sweep(sweep_id: str, store: StoreDep) -> dict:
     """Cancel every unfinished job of the sweep (running ones are stopped)."""
     if not store.cancel_sweep(sweep_id):
-        raise HTTPException(status_code=404, detail=f"no sweep {sweep_id!r}")
+        raise HTTPException(status_code=404, detail=f"no sweep {short_repr(sweep_id)}")
     return sweep_view(*load_sweep(store, sweep_id))
