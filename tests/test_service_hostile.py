@@ -558,3 +558,57 @@ def test_client_follows_the_pages(start_service):  # noqa: F811
     assert [j["id"] for j in client.jobs()] == ids
     assert [j["id"] for j in client._all("/jobs?limit=1")] == ids
     assert client.jobs("running") == [] and client.sweeps() == []
+
+
+NASTY = ["NaN", "-Infinity", "1e309", "1e-400", "-0", "9" * 400, "-" + "9" * 4000, "true",
+         "null", '""', '"\\ud800"', '"\\udfff\\ud800"', '"\\u0000"', '"CSM1"', "2", "2.5",
+         "[]", "{}", '"' + "é" * 300 + '"', "[NaN]", '{"a": NaN}', "0.01", "3"]
+KEYS = ['"order"', '"dt"', '"case"', '"vtk"', '"level"', '"\\ud800"', '""', '"x"',
+        '"end_time"', '"theta_shift"']
+
+
+def nasty_body(rng) -> str:
+    def value(depth=0):
+        if depth < 2 and rng.random() < 0.2:
+            return "[" + ", ".join(value(depth + 1) for _ in range(rng.randint(0, 3))) + "]"
+        if depth < 2 and rng.random() < 0.1:
+            return "{" + ", ".join(f"{rng.choice(KEYS)}: {value(depth + 1)}"
+                                   for _ in range(rng.randint(0, 3))) + "}"
+        return rng.choice(NASTY)
+
+    def mapping(lists=False):
+        items = [f"{rng.choice(KEYS)}: " + ("[" + ", ".join(value() for _ in range(
+            rng.randint(0, 3))) + "]" if lists and rng.random() < 0.8 else value())
+            for _ in range(rng.randint(0, 4))]
+        return "{" + ", ".join(items) + "}"
+
+    scene = rng.choice(['"turek_hron"', '"turek_hron"', '"nope"', '"\\ud800"', "NaN", "1"])
+    fields = [f'"scene": {scene}']
+    if rng.random() < 0.5:
+        fields += [f'"base": {mapping()}', f'"vary": {mapping(lists=True)}']
+    else:
+        fields += [f'"params": {mapping()}']
+    rng.shuffle(fields)
+    return "{" + ", ".join(fields) + "}"
+
+
+def test_random_nasty_bodies_never_get_a_server_error(api):
+    import random
+
+    rng = random.Random(34)
+    created = []
+    for _ in range(300):
+        body = nasty_body(rng)
+        path = rng.choice(["/jobs", "/sweeps"])
+        answer = post_raw(api, path, body)
+        assert answer.status_code < 500, (path, body, answer.text[:300])
+        decoded = json.loads(answer.content.decode("utf-8"),
+                             parse_constant=lambda c: pytest.fail(f"{c} in an answer"))
+        if answer.status_code == 201:
+            created.append((path, decoded["id"]))
+        else:
+            assert 400 <= answer.status_code < 500 and decoded["detail"], body
+    for path, ident in created:
+        cancel = api.post(f"{path}/{ident}/cancel")
+        assert cancel.status_code == 200
+        assert api.get(f"{path}/{ident}").status_code == 200
