@@ -213,7 +213,7 @@ def check(settings: Settings) -> str | None:
     """The first inconsistency between settings, as a message; ``None`` if they fit."""
     if not is_loopback(settings.host) and not settings.token:
         return (f"--host {settings.host} is not a loopback address: an API token is required "
-                "(--token or FSI_TOKEN)")
+                "(FSI_TOKEN, --token-file or --token)")
     if settings.executor == "dask" and not settings.scheduler:
         return "--executor dask needs --scheduler ADDRESS (or FSI_SCHEDULER)"
     if settings.executor != "dask" and settings.scheduler:
