@@ -4,14 +4,15 @@ from __future__ import annotations
 
 from contextlib import asynccontextmanager
 
-from fastapi import Depends, FastAPI
+from fastapi import Depends, FastAPI, Request
+from fastapi.responses import JSONResponse
 
 from . import guard
 from .config import Settings
 from .deps import require_token
 from .executors import make_executor
+from .planning import RequestError
 from .routes import health, jobs, scenes, sweeps
-from .schemas import error_responses
 from .store import DataDirInUse, Store, lock_data_dir
 
 
@@ -45,12 +46,15 @@ def create_app(settings: Settings, lock: bool = True) -> FastAPI:
     app.state.store = Store(settings.db_path, timeout=settings.db_timeout_s)
     app.state.executor = make_executor(settings, app.state.store)
     guarded = [Depends(require_token)]
-    app.include_router(health.router, responses=error_responses(400, 503))
+    app.include_router(health.router)
     for module in (scenes, sweeps, jobs):
-        app.include_router(module.router, dependencies=guarded,
-                           responses=error_responses(400, 401, 403, 413, 422, 503))
+        app.include_router(module.router, dependencies=guarded)
 
-    guard.install(app, settings)  # Host, Origin, body size, token; 4xx/5xx answers
+    @app.exception_handler(RequestError)
+    async def invalid_request(request: Request, exc: RequestError) -> JSONResponse:
+        return JSONResponse(status_code=422, content={"detail": [exc.to_dict()]})
+
+    guard.install(app, settings)  # Host, Origin, body size, token; the other 4xx and 503
 
     return app
 

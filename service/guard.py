@@ -32,7 +32,7 @@ from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from .config import Settings, is_loopback
-from .planning import RequestError, shorten
+from .planning import shorten
 from .store import KeyReused, QueueFull
 
 #: Methods that change state (a foreign Origin is refused for them).
@@ -175,10 +175,6 @@ def validation_detail(errors) -> list[dict[str, Any]]:
 def install(app: FastAPI, settings: Settings) -> None:
     """Add the :class:`Guard` middleware and the exception handlers to ``app``."""
     app.add_middleware(Guard, settings=settings)
-
-    @app.exception_handler(RequestError)
-    async def invalid_request(request: Request, exc: RequestError) -> JSONResponse:
-        return JSONResponse(status_code=422, content={"detail": [exc.to_dict()]})
 
     @app.exception_handler(RequestValidationError)
     async def invalid_body(request: Request, exc: RequestValidationError) -> JSONResponse:

@@ -5,9 +5,9 @@ from __future__ import annotations
 from fastapi import APIRouter, Request
 
 from ..deps import StoreDep
-from ..schemas import Health
+from ..schemas import Health, error_responses
 
-router = APIRouter(tags=["health"])
+router = APIRouter(tags=["health"], responses=error_responses(400, 503))
 
 
 @router.get("/healthz", response_model=Health)

@@ -15,7 +15,7 @@ from ..schemas import JobCreated, JobInfo, JobRequest, State, error_responses
 from ..store import Store
 from ..views import job_view
 
-router = APIRouter(tags=["jobs"])
+router = APIRouter(tags=["jobs"], responses=error_responses(400, 401, 403, 413, 422, 503))
 
 
 def load_job(store: Store, job_id: str) -> dict:

@@ -5,9 +5,9 @@ from __future__ import annotations
 from fastapi import APIRouter
 
 from ..planning import find_scene, scenes
-from ..schemas import SceneInfo
+from ..schemas import SceneInfo, error_responses
 
-router = APIRouter(tags=["scenes"])
+router = APIRouter(tags=["scenes"], responses=error_responses(400, 401, 422, 503))
 
 
 def scene_info(scene) -> dict:

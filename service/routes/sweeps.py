@@ -22,7 +22,7 @@ from ..schemas import (
 from ..store import Store
 from ..views import sweep_summary, sweep_view, table, to_csv
 
-router = APIRouter(tags=["sweeps"])
+router = APIRouter(tags=["sweeps"], responses=error_responses(400, 401, 403, 413, 422, 503))
 
 
 def load_sweep(store: Store, sweep_id: str) -> tuple[dict, list[dict]]:
