@@ -533,9 +533,17 @@ class _Transaction:
 
 
 def private_dir(path: Path) -> Path:
-    """Create ``path`` if needed and make it readable by its owner only (0700)."""
+    """Create ``path`` if needed and make it and the files in it (and in its
+    subdirectories, one level deep) its owner's only: 0700 and 0600, also those
+    an older version left readable to others."""
     path.mkdir(parents=True, exist_ok=True, mode=0o700)
     os.chmod(path, 0o700)
+    for entry in [path, *(p for p in path.iterdir() if p.is_dir() and not p.is_symlink())]:
+        if entry != path:
+            os.chmod(entry, 0o700)
+        for child in entry.iterdir():
+            if child.is_file() and not child.is_symlink() and child.stat().st_mode & 0o077:
+                os.chmod(child, 0o600)
     return path
 
 

@@ -612,3 +612,17 @@ def test_random_nasty_bodies_never_get_a_server_error(api):
         cancel = api.post(f"{path}/{ident}/cancel")
         assert cancel.status_code == 200
         assert api.get(f"{path}/{ident}").status_code == 200
+
+
+def test_files_left_readable_are_made_private(start_service, tmp_path):  # noqa: F811
+    data = tmp_path / "data"
+    (data / "results").mkdir(parents=True)
+    old = data / "results" / "old.h5"
+    old.write_bytes(b"x")
+    os.chmod(data, 0o755)
+    os.chmod(data / "results", 0o755)
+    os.chmod(old, 0o644)
+    start_service(workers=0, data_dir=data)
+    assert stat.S_IMODE(data.stat().st_mode) == 0o700
+    assert stat.S_IMODE((data / "results").stat().st_mode) == 0o700
+    assert stat.S_IMODE(old.stat().st_mode) == 0o600
