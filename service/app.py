@@ -7,6 +7,7 @@ from contextlib import asynccontextmanager
 from fastapi import Depends, FastAPI, Request
 from fastapi.responses import JSONResponse
 
+from . import guard
 from .config import Settings
 from .deps import require_token
 from .executors import make_executor
@@ -42,7 +43,7 @@ def create_app(settings: Settings, lock: bool = True) -> FastAPI:
                               "them and fetch their tables and HDF5 results.",
                   version="0.1.0", lifespan=lifespan)
     app.state.settings = settings
-    app.state.store = Store(settings.db_path)
+    app.state.store = Store(settings.db_path, timeout=settings.db_timeout_s)
     app.state.executor = make_executor(settings, app.state.store)
     guarded = [Depends(require_token)]
     app.include_router(health.router)
@@ -52,6 +53,8 @@ def create_app(settings: Settings, lock: bool = True) -> FastAPI:
     @app.exception_handler(RequestError)
     async def invalid_request(request: Request, exc: RequestError) -> JSONResponse:
         return JSONResponse(status_code=422, content={"detail": [exc.to_dict()]})
+
+    guard.install(app, settings)  # Host, Origin, body size, token; the other 4xx and 503
 
     return app
 

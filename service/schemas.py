@@ -9,6 +9,8 @@ from __future__ import annotations
 from typing import Annotated, Any, Literal
 
 from pydantic import (
+    AfterValidator,
+    AllowInfNan,
     BaseModel,
     ConfigDict,
     Field,
@@ -27,11 +29,32 @@ def _one_scalar_error(value: Any, handler):
     try:
         return handler(value)
     except ValidationError:
+        if isinstance(value, float):
+            raise PydanticCustomError("finite_number", "Input should be a finite number (NaN, "
+                                      "Infinity and numbers beyond 1.8e308 are not "
+                                      "allowed)") from None
+        if isinstance(value, str):
+            _no_surrogates(value)
         raise PydanticCustomError("scalar_type", "Input should be a string, a number or a "
                                   "boolean (a parameter value)") from None
 
 
-Scalar = Annotated[StrictBool | StrictInt | StrictFloat | StrictStr,
+def _no_surrogates(text: str) -> str:
+    """Refuse strings that UTF-8 cannot encode (a lone surrogate such as ``"\\ud800"``)."""
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        raise PydanticCustomError("lone_surrogate", "Input should be a string of Unicode "
+                                  "characters, without a lone surrogate") from None
+    return text
+
+
+#: A string of a request: strict (no number accepted) and UTF-8 encodable.
+Text = Annotated[StrictStr, AfterValidator(_no_surrogates)]
+#: A finite JSON number (no NaN, Infinity or 1e309, which Python's JSON reads as inf).
+FiniteFloat = Annotated[StrictFloat, AllowInfNan(False)]
+
+Scalar = Annotated[StrictBool | StrictInt | FiniteFloat | Text,
                    WrapValidator(_one_scalar_error)]
 State = Literal["queued", "running", "succeeded", "failed", "cancelled"]
 
@@ -43,19 +66,19 @@ class _Strict(BaseModel):
 class SweepRequest(_Strict):
     """``POST /sweeps``: the cartesian product of ``vary`` over ``base``."""
 
-    scene: str = Field(description="scene name, see GET /scenes", examples=["turek_hron"])
-    base: dict[str, Scalar] = Field(default_factory=dict,
+    scene: Text = Field(description="scene name, see GET /scenes", examples=["turek_hron"])
+    base: dict[Text, Scalar] = Field(default_factory=dict,
                                     description="parameter values shared by all jobs",
                                     examples=[{"case": "CSM1"}])
-    vary: dict[str, list[Scalar]] = Field(description="parameter -> list of values",
+    vary: dict[Text, list[Scalar]] = Field(description="parameter -> list of values",
                                           examples=[{"order": [2, 3], "level": [0, 1]}])
 
 
 class JobRequest(_Strict):
     """``POST /jobs``: a single run."""
 
-    scene: str = Field(examples=["turek_hron"])
-    params: dict[str, Scalar] = Field(default_factory=dict, examples=[{"case": "CSM1"}])
+    scene: Text = Field(examples=["turek_hron"])
+    params: dict[Text, Scalar] = Field(default_factory=dict, examples=[{"case": "CSM1"}])
 
 
 class SweepCreated(BaseModel):
@@ -195,3 +218,49 @@ class Health(BaseModel):
     status: str
     executor: dict[str, Any]
     jobs: dict[str, int]
+
+
+class ErrorEntry(BaseModel):
+    """One problem of a 422 answer: where, what, the value (cut short) and what is allowed."""
+
+    loc: list[str | int] = Field(description="where: ['body', 'vary', 'order', 2]")
+    msg: str
+    type: str
+    param: str | int | None = None
+    value: Any = None
+    allowed: str | None = None
+
+
+class ValidationProblem(BaseModel):
+    """A 422 answer: the request is well-formed HTTP but not an allowed value."""
+
+    detail: list[ErrorEntry]
+
+
+class Problem(BaseModel):
+    """An error answer with a message."""
+
+    detail: str
+
+
+_RETRY_AFTER = {"Retry-After": {"description": "seconds to wait before trying again",
+                                "schema": {"type": "integer"}}}
+_ERRORS: dict[int, dict[str, Any]] = {
+    400: {"model": Problem, "description": "a Host header that is neither the bound address "
+          "nor a loopback name (tokenless service), or a bad Content-Length"},
+    401: {"model": Problem, "description": "missing or invalid API token (--token)"},
+    403: {"model": Problem, "description": "a state-changing request from a foreign Origin "
+          "(tokenless service)"},
+    404: {"model": Problem, "description": "no such sweep, job or result"},
+    413: {"model": Problem, "description": "request body over --max-body-bytes"},
+    422: {"model": ValidationProblem, "description": "a value that is not allowed"},
+    429: {"model": Problem, "description": "the queue holds --max-queued-jobs jobs",
+          "headers": _RETRY_AFTER},
+    503: {"model": Problem, "description": "the database is locked or unavailable",
+          "headers": _RETRY_AFTER},
+}
+
+
+def error_responses(*codes: int) -> dict[int | str, dict[str, Any]]:
+    """OpenAPI ``responses`` of the given error status codes."""
+    return {code: _ERRORS[code] for code in codes}
