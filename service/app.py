@@ -11,7 +11,7 @@ from .config import Settings
 from .deps import require_token
 from .executors import make_executor
 from .planning import RequestError
-from .routes import health, jobs, scenes, sweeps
+from .routes import health, jobs, pages, scenes, sweeps
 from .store import DataDirInUse, Store, lock_data_dir
 
 
@@ -48,6 +48,7 @@ def create_app(settings: Settings, lock: bool = True) -> FastAPI:
     app.include_router(health.router)
     for module in (scenes, sweeps, jobs):
         app.include_router(module.router, dependencies=guarded)
+    pages.install(app, guarded)  # GET /, the results page, and its JSON routes
 
     @app.exception_handler(RequestError)
     async def invalid_request(request: Request, exc: RequestError) -> JSONResponse:

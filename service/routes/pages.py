@@ -1,0 +1,116 @@
+"""The results page: ``GET /`` and the sweep, job and submit pages, their static files,
+and the JSON routes only the page needs (``GET /jobs/{id}/series``, ``GET /overview``).
+
+The pages are one HTML shell (``service/static/index.html``) that a small script
+fills in from the JSON routes; the shell and the static files need no token (they
+hold no data), the JSON routes do.  The plotting library is a vendored, versioned
+uPlot file: nothing is loaded from another host, and the Content-Security-Policy
+of the shell forbids it.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+from fastapi import APIRouter, FastAPI, HTTPException
+from fastapi.responses import FileResponse
+from fastapi.staticfiles import StaticFiles
+
+from ..deps import SettingsDep, StoreDep
+from ..store import TERMINAL
+from ..views import counts_of, sweep_state
+from .jobs import load_job
+
+STATIC = Path(__file__).resolve().parents[1] / "static"
+#: The shell may load scripts, styles, images and data from the service only.
+CSP = ("default-src 'self'; style-src 'self' 'unsafe-inline'; img-src 'self' data: blob:; "
+       "connect-src 'self'; frame-ancestors 'none'; base-uri 'none'; form-action 'none'")
+
+pages = APIRouter(tags=["pages"], include_in_schema=False)
+api = APIRouter(tags=["pages"])
+
+
+def shell() -> FileResponse:
+    """The page shell, which the script turns into the page its address names."""
+    return FileResponse(STATIC / "index.html", media_type="text/html",
+                        headers={"Content-Security-Policy": CSP, "Cache-Control": "no-cache",
+                                 "X-Content-Type-Options": "nosniff"})
+
+
+@pages.get("/")
+def index() -> FileResponse:
+    """The list of sweeps."""
+    return shell()
+
+
+@pages.get("/ui/new")
+def new_sweep_page() -> FileResponse:
+    """The form that submits a sweep."""
+    return shell()
+
+
+@pages.get("/ui/sweeps/{sweep_id}")
+def sweep_page(sweep_id: str) -> FileResponse:
+    """A sweep's progress, table and plots."""
+    return shell()
+
+
+@pages.get("/ui/jobs/{job_id}")
+def job_page(job_id: str) -> FileResponse:
+    """A job's parameters, state, error and time series."""
+    return shell()
+
+
+def _finite(values) -> list[float | None]:
+    return [float(v) if math.isfinite(v) else None for v in values.tolist()]
+
+
+@api.get("/jobs/{job_id}/series")
+def get_series(job_id: str, store: StoreDep, settings: SettingsDep) -> dict[str, Any]:
+    """The time series of the job's result (``series["time"]`` holds the times; NaN is null);
+    404 while the job has no result."""
+    job = load_job(store, job_id)
+    results = settings.results_dir.resolve()
+    path = (results / f"{job['id']}.h5").resolve()
+    if not job["has_result"] or path.parent != results or not path.is_file():
+        raise HTTPException(status_code=404, detail=f"job {job_id!r} has no result yet "
+                            f"(state {job['state']}), so no series")
+    from workbench.result import Result
+
+    result = Result.from_hdf5(path)
+    series = {name: _finite(values.reshape(-1)) for name, values in result.series.items()}
+    return {"job_id": job["id"], "status": result.status, "series": series}
+
+
+@api.get("/overview")
+def overview(store: StoreDep) -> list[dict[str, Any]]:
+    """All sweeps, newest first: scene, varied parameters, state, jobs done / total,
+    started (first job's start), wall time (first start to last finish, or to now)."""
+    out = []
+    now = time.time()
+    for sweep in store.sweeps():
+        jobs = store.sweep_jobs(sweep["id"])
+        counts = counts_of([j["state"] for j in jobs])
+        starts = [j["started_at"] for j in jobs if j["started_at"] is not None]
+        ends = [j["finished_at"] for j in jobs if j["finished_at"] is not None]
+        done = sum(counts[s] for s in TERMINAL)
+        started = min(starts) if starts else None
+        finished = done == len(jobs)
+        wall = None
+        if started is not None:
+            wall = (max(ends) if finished and ends else now) - started
+        out.append({"id": sweep["id"], "scene": sweep["scene"], "vary": sweep["vary"],
+                    "base": sweep["base"], "state": sweep_state(counts),
+                    "created_at": sweep["created_at"], "started_at": started,
+                    "wall_time_s": wall, "done": done, "total": len(jobs), "counts": counts})
+    return out
+
+
+def install(app: FastAPI, dependencies: list) -> None:
+    """Add the pages, their static files and their JSON routes (behind ``dependencies``)."""
+    app.include_router(pages)
+    app.include_router(api, dependencies=dependencies)
+    app.mount("/static", StaticFiles(directory=STATIC), name="static")
