@@ -22,6 +22,10 @@ function h(tag, attrs, ...children) {
   }
   return el;
 }
+// replaceChildren without the null/undefined entries of conditional parts
+function put(el, ...children) {
+  el.replaceChildren(...children.flat().filter(c => c !== null && c !== undefined && c !== false));
+}
 function fmt(v) {
   if (v === null || v === undefined) return "";
   if (typeof v === "number") {
@@ -129,9 +133,12 @@ function chart(title, xLabel, names, data, labels, opts) {
   const series = [{label: xLabel}].concat(names.map((n, i) => ({
     label: n, stroke: COLOURS[i % COLOURS.length], width: 1.5, spanGaps: true,
     points: {show: !many, size: 6}})));
+  const tick = (u, splits) => splits.map(v => v === null ? "" : String(+v.toPrecision(4)));
+  if (!labels) x.values = tick;
   const options = Object.assign({width: 520, height: 260, series,
     scales: {x: {time: false, range: labels ? [-0.5, labels.length - 0.5] : undefined}},
-    axes: [x, {}], legend: {live: true}}, opts || {});
+    axes: [x, {size: 72, values: tick}], legend: {live: true}}, opts || {});
+  if (!points) box.append(h("p", {class: "hint"}, "no values yet"));
   box.uplot = new uPlot(options, data, box);
   return box;
 }
@@ -202,7 +209,7 @@ async function sweepPage(id) {
       ({...r, job: await get("/jobs/" + r.id)})));
     const done = TERMINAL.includes(sweep.state);
     const p = sweep.progress;
-    document.getElementById("summary").replaceChildren(
+    put(document.getElementById("summary"),
       h("p", {}, "Scene ", h("b", {}, sweep.scene), ", state ",
         h("b", {id: "sweep-state", class: "state-" + sweep.state}, sweep.state),
         ", submitted " + when(sweep.created_at) + ". ",
@@ -221,16 +228,23 @@ async function sweepPage(id) {
       work += f;
       const elapsed = r.job.started_at ? now - r.job.started_at : null;
       const eta = f > 0 && elapsed !== null ? elapsed * (1 - f) / f : null;
-      left.push(eta !== null ? eta : meanWall);
+      if (eta !== null) left.push(eta);
       return {...r, elapsed, eta};
     });
+    // the sweep's time left: the running jobs' estimates (a job without one yet counts as
+    // the mean of the others, or of the finished jobs' wall times), then the queued jobs at
+    // the finished jobs' mean wall time, shared by as many lanes as jobs run now
     const queued = p.counts.queued;
+    const mean = left.length ? left.reduce((a, b) => a + b) / left.length : null;
+    const perJob = meanWall !== null ? meanWall : mean;
     let sweepLeft = null;
-    if (!done && left.every(v => v !== null) && (queued === 0 || meanWall !== null)) {
+    if (!done && perJob !== null) {
       const lanes = Math.max(1, running.length);
-      sweepLeft = (left.reduce((a, b) => a + b, 0) + queued * (meanWall || 0)) / lanes;
+      const unknown = running.length - left.length;
+      sweepLeft = (left.reduce((a, b) => a + b, 0) + unknown * (mean !== null ? mean : perJob) +
+                   queued * perJob) / lanes;
     }
-    document.getElementById("progress").replaceChildren(
+    put(document.getElementById("progress"),
       h("p", {id: "overall"}, bar(work / Math.max(1, p.total)), ` ${p.done} / ${p.total} jobs done`,
         running.length ? `, ${running.length} running` : "", queued ? `, ${queued} queued` : "",
         sweepLeft !== null ? `; about ${dur(sweepLeft)} left` : ""),
@@ -261,6 +275,8 @@ async function sweepPage(id) {
     if (key !== lastTable) {
       lastTable = key;
       document.getElementById("plots").replaceChildren(...sweepPlots(sweep, tab.columns, tab.rows));
+      // ms from the navigation's start to the first drawn plots (the page-speed test reads it)
+      if (!main.dataset.plottedAt) main.dataset.plottedAt = String(performance.now());
     }
     document.getElementById("errors").replaceChildren(...(sweep.errors.length ? [
       h("h2", {}, "Failed jobs"),
@@ -300,24 +316,25 @@ function kv(obj) {
 
 async function jobPage(id) {
   main.replaceChildren(h("h1", {}, "Job ", h("code", {}, id.slice(0, 8))), h("div", {id: "job"}),
-                       h("h2", {}, "Time series"), h("div", {class: "plots", id: "series"}));
+                       h("h2", {}, "Time series"), h("div", {class: "plots", id: "series"}),
+                       h("div", {id: "details", class: "plots"}));
   let plotted = false;
   poll(async () => {
     const job = await get("/jobs/" + id);
     const done = TERMINAL.includes(job.state);
     const err = job.error;
     const pr = job.progress;
-    document.getElementById("job").replaceChildren(
+    put(document.getElementById("job"),
       h("p", {}, "Scene ", h("b", {}, job.scene), ", state ",
         h("b", {id: "job-state", class: "state-" + job.state}, job.state),
         `, attempts ${job.attempts}`, job.worker ? `, worker ${job.worker}` : "",
         job.sweep_id ? h("span", {}, ", sweep ", h("a", {href: "/ui/sweeps/" + job.sweep_id},
                                                        job.sweep_id.slice(0, 8))) : null, ". ",
         done ? null : h("button", {id: "cancel-job", onclick: () => act(`/jobs/${id}/cancel`)}, "Cancel job")),
-      h("p", {}, bar(pr.fraction), pr.sim_time === null ? "" :
-        ` simulated ${fmt(pr.sim_time)} / ${fmt(pr.end_time)} s`,
-        job.wall_time_s ? `; wall time ${dur(job.wall_time_s)}` : "",
-        job.ndof ? `; ${job.ndof} unknowns` : ""),
+      h("p", {}, bar(pr.fraction), " " + [
+        pr.sim_time === null ? "" : `simulated ${fmt(pr.sim_time)} / ${fmt(pr.end_time)} s`,
+        job.wall_time_s ? `wall time ${dur(job.wall_time_s)}` : "",
+        job.ndof ? `${job.ndof} unknowns` : ""].filter(Boolean).join("; ")),
       job.result ? h("p", {}, h("a", {href: "#", id: "download", onclick: ev => {
         ev.preventDefault(); download(job.result, id + ".h5"); }}, "Download the HDF5 result")) : null,
       err ? h("div", {id: "job-error"}, h("h2", {}, "Error: " + err.reason),
@@ -326,9 +343,10 @@ async function jobPage(id) {
           err.step !== undefined && err.step !== null ? `, step ${err.step}` : ""),
         err.residuals && err.residuals.length ? chart("Newton residuals", "iteration", ["residual"],
           [err.residuals.map((_, i) => i), err.residuals.map(v => v > 0 ? v : null)], null,
-          {scales: {x: {time: false}, y: {distr: 3}}}) : null) : null,
-      h("h2", {}, "Parameters"), kv(job.params),
-      h("h2", {}, "Quantities"), kv(job.quantities));
+          {scales: {x: {time: false}, y: {distr: 3}}}) : null) : null);
+    put(document.getElementById("details"),
+        h("div", {}, h("h2", {}, "Parameters"), kv(job.params)),
+        h("div", {}, h("h2", {}, "Quantities"), kv(job.quantities)));
     if (job.result && !plotted && done) {
       plotted = true;
       const s = (await get(`/jobs/${id}/series`)).series;
@@ -422,6 +440,7 @@ async function newPage() {
 async function route() {
   stop();
   delete main.dataset.ready;
+  delete main.dataset.plottedAt;
   const path = location.pathname;
   let m;
   try {
