@@ -55,6 +55,10 @@ def test_shell_and_static_files(api):
         answer = api.get(path)
         assert answer.status_code == 200 and kind in answer.headers["content-type"], path
     assert api.get("/static/nope.js").status_code == 404
+    docs = api.get("/docs")  # Swagger UI from the service, not from a CDN
+    assert docs.status_code == 200 and "/static/vendor/swagger-ui-5.36.0/" in docs.text
+    assert "cdn" not in docs.text.lower() and api.get("/redoc").status_code == 404
+    assert api.get("/static/vendor/swagger-ui-5.36.0/swagger-ui-bundle.js").status_code == 200
     assert "/jobs/{job_id}/series" in api.get("/openapi.json").json()["paths"]
 
 
@@ -397,3 +401,12 @@ def test_token_asked_once_and_never_a_cookie(start_service, browser, tmp_path): 
     assert browser.find_all("#login") == []
     assert browser.driver.get_cookies() == [] and browser.js("return document.cookie") == ""
     only_the_service(browser, guarded)
+
+
+def test_swagger_ui_works_offline(svc, browser):
+    browser.driver.get(svc.url + "/docs")
+    operations = browser.wait(lambda: browser.find_all(".swagger-ui .opblock"), 30,
+                              "Swagger UI's operations")
+    assert len(operations) >= 10
+    assert "/jobs/{job_id}/series" in browser.text(".swagger-ui")
+    only_the_service(browser, svc)

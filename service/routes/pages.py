@@ -16,7 +16,8 @@ from pathlib import Path
 from typing import Any
 
 from fastapi import APIRouter, FastAPI, HTTPException
-from fastapi.responses import FileResponse
+from fastapi.openapi.docs import get_swagger_ui_html
+from fastapi.responses import FileResponse, HTMLResponse
 from fastapi.staticfiles import StaticFiles
 
 from ..deps import SettingsDep, StoreDep
@@ -25,6 +26,7 @@ from ..views import counts_of, sweep_state
 from .jobs import load_job
 
 STATIC = Path(__file__).resolve().parents[1] / "static"
+SWAGGER = "/static/vendor/swagger-ui-5.36.0"
 #: The shell may load scripts, styles, images and data from the service only.
 CSP = ("default-src 'self'; style-src 'self' 'unsafe-inline'; img-src 'self' data: blob:; "
        "connect-src 'self'; frame-ancestors 'none'; base-uri 'none'; form-action 'none'")
@@ -109,8 +111,26 @@ def overview(store: StoreDep) -> list[dict[str, Any]]:
     return out
 
 
+@pages.get("/docs")
+def swagger_ui() -> HTMLResponse:
+    """FastAPI's Swagger UI, with its script and styles from the service (not a CDN)."""
+    return get_swagger_ui_html(openapi_url="/openapi.json",
+                               title="fsi-workbench service API",
+                               swagger_js_url=f"{SWAGGER}/swagger-ui-bundle.js",
+                               swagger_css_url=f"{SWAGGER}/swagger-ui.css",
+                               swagger_favicon_url=f"{SWAGGER}/favicon-32x32.png",
+                               swagger_ui_parameters={"validatorUrl": None})  # no badge
+
+
 def install(app: FastAPI, dependencies: list) -> None:
-    """Add the pages, their static files and their JSON routes (behind ``dependencies``)."""
+    """Add the pages, their static files and their JSON routes (behind ``dependencies``).
+
+    FastAPI's own ``/docs`` and ``/redoc`` load their scripts from a CDN and show a
+    blank page offline: ``/docs`` is replaced by one served from the vendored
+    Swagger UI, ``/redoc`` is dropped.
+    """
+    app.router.routes[:] = [r for r in app.router.routes
+                            if getattr(r, "path", None) not in ("/docs", "/redoc")]
     app.include_router(pages)
     app.include_router(api, dependencies=dependencies)
     app.mount("/static", StaticFiles(directory=STATIC), name="static")
