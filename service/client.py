@@ -128,7 +128,8 @@ class Client:
         """Wait until every job of the sweep has finished; returns the final sweep state.
 
         Shows a progress bar of jobs done when ``progress`` and tqdm is
-        installed; raises ``TimeoutError`` after ``timeout`` seconds.
+        installed, advancing with the running jobs' simulated time
+        (:func:`jobs_done`); raises ``TimeoutError`` after ``timeout`` seconds.
         """
         deadline = None if timeout is None else time.monotonic() + timeout
         bar = _progress_bar(progress)
@@ -136,9 +137,10 @@ class Client:
             while True:
                 info = self.sweep(sweep_id)
                 done, total = info["progress"]["done"], info["progress"]["total"]
-                if bar is not None:
+                if bar is not None:  # finished jobs, and the running ones' simulated time
                     bar.total = total
-                    bar.update(done - bar.n)
+                    bar.n = jobs_done(info)
+                    bar.refresh()
                 if info["state"] in TERMINAL:
                     return info
                 if deadline is not None and time.monotonic() > deadline:
@@ -157,13 +159,22 @@ class Client:
         return self.table(sweep_id)
 
 
+def jobs_done(info: dict) -> float:
+    """Jobs done of a ``GET /sweeps/{id}`` answer, counting each running job by the
+    fraction of its end time simulated so far."""
+    progress = info["progress"]
+    return progress["done"] + sum(r.get("fraction") or 0.0 for r in progress["running"])
+
+
 def _progress_bar(enabled: bool):
     if not enabled:
         return None
     try:
         from workbench.progress import tqdm_bar
 
-        return tqdm_bar(total=0, unit="job", desc="sweep")
+        return tqdm_bar(total=0, unit="job", desc="sweep",
+                        bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.2f}/{total} jobs "
+                                   "[{elapsed}<{remaining}]")
     except ImportError:
         return None
 

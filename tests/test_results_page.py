@@ -410,3 +410,34 @@ def test_swagger_ui_works_offline(svc, browser):
     assert len(operations) >= 10
     assert "/jobs/{job_id}/series" in browser.text(".swagger-ui")
     only_the_service(browser, svc)
+
+
+def test_client_bar_moves_with_the_running_jobs(api, svc, monkeypatch):
+    """The command-line bar of a sweep advances with the simulated time, not per job."""
+    import service.client as client_module
+
+    seen: list[float] = []
+    moved: list[float] = []
+    real = client_module._progress_bar
+
+    def recording(enabled):
+        bar = real(enabled)
+        refresh = bar.refresh
+
+        def record(*args, **kwargs):
+            seen.append(bar.n)
+            if 0 < bar.n < 1:
+                moved.append(time.monotonic())
+            return refresh(*args, **kwargs)
+        bar.refresh = record
+        return bar
+    monkeypatch.setattr(client_module, "_progress_bar", recording)
+    created = api.post("/sweeps", json={"scene": "turek_hron", "base": WATCHABLE,
+                                        "vary": {"end_time": [0.6, 0.8]}}).json()
+    start = time.monotonic()
+    info = svc.client().wait(created["id"], timeout=120, poll=0.2)
+    assert info["state"] == "succeeded"
+    first_move = next(i for i, n in enumerate(seen) if n > 0)
+    assert 0 < seen[first_move] < 1, seen  # moved before any job finished
+    assert seen == sorted(seen) and seen[-1] == 2, seen
+    assert moved[0] - start < 30
