@@ -62,6 +62,24 @@ def test_shell_and_static_files(api):
     assert "/jobs/{job_id}/series" in api.get("/openapi.json").json()["paths"]
 
 
+def test_static_files_ship_in_the_package():
+    """pyproject.toml's package data names every file of service/static (so a
+    non-editable install serves the page)."""
+    import fnmatch
+
+    tomllib = pytest.importorskip("tomllib")  # Python >= 3.11
+
+    root = Path(__file__).resolve().parents[1]
+    patterns = tomllib.loads((root / "pyproject.toml").read_text())["tool"]["setuptools"][
+        "package-data"]["service"]
+    static = root / "service" / "static"
+    files = [p.relative_to(root / "service").as_posix() for p in static.rglob("*") if p.is_file()]
+    assert len(files) >= 7
+    unshipped = [f for f in files if not any(fnmatch.fnmatchcase(f, pat) and
+                                             f.count("/") == pat.count("/") for pat in patterns)]
+    assert unshipped == []
+
+
 def test_series_route(api, tmp_path):
     from workbench.result import Result
 
@@ -277,8 +295,8 @@ def test_submit_watch_and_inspect_a_sweep(svc, api, browser, tmp_path):
                      for r in table_of(browser)[1]), 10, "the finished table")
     columns, rows = table_of(browser)
     assert columns[:-1] == table["columns"]
-    for shown, row in zip(rows, table["rows"]):
-        for c, cell in zip(table["columns"], shown):
+    for shown, row in zip(rows, table["rows"], strict=True):
+        for c, cell in zip(table["columns"], shown[:-1], strict=True):  # last: cancel
             if c == "job_id":
                 assert row[c].startswith(cell)
             else:
@@ -306,7 +324,7 @@ def test_submit_watch_and_inspect_a_sweep(svc, api, browser, tmp_path):
     series = api.get(f"/jobs/{job_id}/series").json()["series"]
     titles = [p.get_attribute("data-title") for p in browser.find_all("#series .plot")]
     assert titles == [n for n in series if n != "time"]
-    uy = next(p for p in browser.find_all("#series .plot") if p.get_attribute("data-title") == "uy_A")
+    uy = browser.find("#series .plot[data-title='uy_A']")
     assert json.loads(uy.get_attribute("data-values")) == [series["time"], series["uy_A"]]
     assert int(uy.get_attribute("data-points")) == len(series["time"]) > 100
     browser.driver.save_screenshot(str(shots / "job.png"))
