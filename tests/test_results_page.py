@@ -98,6 +98,9 @@ def test_series_route(api, tmp_path):
     assert set(body["series"]) == set(result.series) and "time" in body["series"]
     for name, values in result.series.items():
         assert body["series"][name] == pytest.approx(values.tolist()), name
+    # the Turek-Hron benchmark's values the run was compared with
+    assert body["reference"] == result.metadata["reference"]
+    assert body["reference"]["uy_A_mean"] == pytest.approx(-0.063607)
 
 
 def test_series_route_before_a_result(start_service, tmp_path):  # noqa: F811
@@ -118,6 +121,11 @@ def test_overview(api):
     assert entry["scene"] == "turek_hron" and entry["vary"] == {"order": [2, 3]}
     assert entry["state"] == "succeeded" and (entry["done"], entry["total"]) == (2, 2)
     assert entry["started_at"] >= entry["created_at"] and 0 < entry["wall_time_s"] < 120
+    reference = api.get(f"/sweeps/{created['id']}/reference").json()
+    assert set(reference) == set(created["job_ids"])
+    assert all(r == {"ux_A": -0.00718767, "uy_A": -0.0661023} for r in reference.values())
+    missing = api.get("/sweeps/nope/reference")
+    assert missing.status_code == 404 and "nope" in missing.json()["detail"]
 
 
 def test_token_guards_data_not_pages(start_service, tmp_path):  # noqa: F811
@@ -301,6 +309,7 @@ def test_submit_watch_and_inspect_a_sweep(svc, api, browser, tmp_path):
                 assert row[c].startswith(cell)
             else:
                 assert same(cell, row[c]), (c, cell, row[c])
+    reference = api.get(f"/sweeps/{sweep_id}/reference").json()
     plots = {p.get_attribute("data-title"): p for p in browser.find_all(".plot")}
     quantities = [c for c in table["columns"]
                   if c not in ("end_time", "status", "wall_time_s", "job_id")]
@@ -311,6 +320,10 @@ def test_submit_watch_and_inspect_a_sweep(svc, api, browser, tmp_path):
         data = json.loads(plots[q].get_attribute("data-values"))
         expected = [r[q] for r in sorted(table["rows"], key=lambda r: r["end_time"])]
         assert data[0] == [1.0, 1.6] and data[1] == expected, q
+        # the published value beside the curve (dashed)
+        in_order = sorted(table["rows"], key=lambda r: r["end_time"])
+        assert json.loads(plots[q].get_attribute("data-reference")) == [
+            [reference[r["job_id"]][q] for r in in_order]], q
         assert int(plots[q].get_attribute("data-points")) == sum(v is not None for v in expected)
     assert any(int(p.get_attribute("data-points")) == 2 for p in plots.values())
     browser.driver.save_screenshot(str(shots / "sweep.png"))
@@ -321,6 +334,8 @@ def test_submit_watch_and_inspect_a_sweep(svc, api, browser, tmp_path):
                  browser.find_all("#series .plot canvas"), 30, "the job's series plots")
     assert browser.text("#job-state") == "succeeded"
     assert browser.find("#download").text == "Download the HDF5 result"
+    details = browser.text("#details")
+    assert "reference" in details and "rel. error" in details
     series = api.get(f"/jobs/{job_id}/series").json()["series"]
     titles = [p.get_attribute("data-title") for p in browser.find_all("#series .plot")]
     assert titles == [n for n in series if n != "time"]

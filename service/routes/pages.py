@@ -1,5 +1,6 @@
 """The results page: ``GET /`` and the sweep, job and submit pages, their static files,
-and the JSON routes only the page needs (``GET /jobs/{id}/series``, ``GET /overview``).
+and the JSON routes the page needs (``GET /jobs/{id}/series``, ``GET /overview``,
+``GET /sweeps/{id}/reference``).
 
 The pages are one HTML shell (``service/static/index.html``) that a small script
 fills in from the JSON routes; the shell and the static files need no token (they
@@ -10,6 +11,7 @@ of the shell forbids it.
 
 from __future__ import annotations
 
+import json
 import math
 import time
 from pathlib import Path
@@ -72,8 +74,8 @@ def _finite(values) -> list[float | None]:
 
 @api.get("/jobs/{job_id}/series")
 def get_series(job_id: str, store: StoreDep, settings: SettingsDep) -> dict[str, Any]:
-    """The time series of the job's result (``series["time"]`` holds the times; NaN is null);
-    404 while the job has no result."""
+    """The time series of the job's result (``series["time"]`` holds the times; NaN is null)
+    and the published reference values of its quantities; 404 while the job has no result."""
     job = load_job(store, job_id)
     results = settings.results_dir.resolve()
     path = (results / f"{job['id']}.h5").resolve()
@@ -84,7 +86,36 @@ def get_series(job_id: str, store: StoreDep, settings: SettingsDep) -> dict[str,
 
     result = Result.from_hdf5(path)
     series = {name: _finite(values.reshape(-1)) for name, values in result.series.items()}
-    return {"job_id": job["id"], "status": result.status, "series": series}
+    return {"job_id": job["id"], "status": result.status, "series": series,
+            "reference": result.metadata.get("reference") or {}}
+
+
+def _reference(path: Path) -> dict[str, float]:
+    """The published values a result was compared with (its metadata's ``reference``)."""
+    import h5py
+
+    with h5py.File(path, "r") as f:
+        metadata = json.loads(f.attrs["metadata"])
+    return metadata.get("reference") or {}
+
+
+@api.get("/sweeps/{sweep_id}/reference")
+def get_reference(sweep_id: str, store: StoreDep,
+                  settings: SettingsDep) -> dict[str, dict[str, float]]:
+    """Per finished job of the sweep, the published reference values of its quantities
+    (the scene's validation reference, e.g. Turek-Hron's benchmark values); jobs without
+    a result or a reference are left out."""
+    if store.sweep(sweep_id) is None:
+        raise HTTPException(status_code=404, detail=f"no sweep {sweep_id!r}")
+    results = settings.results_dir.resolve()
+    out = {}
+    for job in store.sweep_jobs(sweep_id):
+        path = results / f"{job['id']}.h5"
+        if job["has_result"] and path.is_file():
+            reference = _reference(path)
+            if reference:
+                out[job["id"]] = reference
+    return out
 
 
 @api.get("/overview")

@@ -118,9 +118,10 @@ function showError(e) {
 const COLOURS = ["#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2",
                  "#7f7f7f", "#bcbd22", "#17becf"];
 // A uPlot chart in a box titled `title`; `labels` (optional) name the x positions.
-function chart(title, xLabel, names, data, labels, opts) {
+function chart(title, xLabel, names, data, labels, opts, dashed) {
   const box = h("div", {class: "plot", "data-title": title}, h("h3", {}, title));
-  const points = data.slice(1).reduce((n, ys) => n + ys.filter(y => y !== null).length, 0);
+  const curves = data.slice(1).filter((_, i) => !dashed || dashed[i] === undefined || dashed[i] === null);
+  const points = curves.reduce((n, ys) => n + ys.filter(y => y !== null).length, 0);
   box.dataset.points = String(points);
   box.dataset.values = JSON.stringify(data);
   const x = {label: xLabel};
@@ -130,9 +131,12 @@ function chart(title, xLabel, names, data, labels, opts) {
     x.splits = () => labels.map((_, i) => i);
   }
   const many = data[0].length > 60;
-  const series = [{label: xLabel}].concat(names.map((n, i) => ({
-    label: n, stroke: COLOURS[i % COLOURS.length], width: 1.5, spanGaps: true,
-    points: {show: !many, size: 6}})));
+  // `dashed[i]`: series i is a reference, drawn dashed in the colour of curve dashed[i]
+  const series = [{label: xLabel}].concat(names.map((n, i) => {
+    const ref = dashed && dashed[i] !== undefined && dashed[i] !== null;
+    return {label: n, stroke: COLOURS[(ref ? dashed[i] : i) % COLOURS.length], width: 1.5,
+            spanGaps: true, dash: ref ? [6, 4] : undefined, points: {show: !many && !ref, size: 6}};
+  }));
   const tick = (u, splits) => splits.map(v => v === null ? "" : String(+v.toPrecision(4)));
   if (!labels) x.values = tick;
   const options = Object.assign({width: 520, height: 260, series,
@@ -145,7 +149,8 @@ function chart(title, xLabel, names, data, labels, opts) {
 
 // One chart per headline quantity against the first varied parameter, one curve per value
 // of the second (and further) varied parameters.
-function sweepPlots(sweep, columns, rows) {
+// `reference`: job id -> published values of its quantities, drawn dashed beside each curve.
+function sweepPlots(sweep, columns, rows, reference) {
   const varied = Object.keys(sweep.vary);
   const quantities = columns.filter(c => !varied.includes(c) &&
                                     !["status", "wall_time_s", "job_id"].includes(c));
@@ -158,13 +163,26 @@ function sweepPlots(sweep, columns, rows) {
   const groups = [...new Set(rows.map(key))];
   return quantities.map(q => {
     const data = [numeric ? xsorted : xsorted.map((_, i) => i)];
+    const at = (g, xv) => rows.find(r => key(r) === g && r[xp] === xv);
     for (const g of groups) {
       data.push(xsorted.map(xv => {
-        const r = rows.find(r => key(r) === g && r[xp] === xv);
+        const r = at(g, xv);
         return r && typeof r[q] === "number" ? r[q] : null;
       }));
     }
-    return chart(q, xp, groups.map(g => g || q), data, numeric ? null : xsorted.map(fmt));
+    const names = groups.map(g => g || q), dashed = groups.map(() => null);
+    groups.forEach((g, i) => {
+      const ys = xsorted.map(xv => {
+        const r = at(g, xv), ref = r && reference[r.job_id];
+        return ref && typeof ref[q] === "number" ? ref[q] : null;
+      });
+      if (ys.some(y => y !== null)) {
+        data.push(ys); names.push("reference" + (g ? " " + g : "")); dashed.push(i);
+      }
+    });
+    const box = chart(q, xp, names, data, numeric ? null : xsorted.map(fmt), null, dashed);
+    box.dataset.reference = JSON.stringify(data.slice(1 + groups.length));
+    return box;
   });
 }
 
@@ -274,7 +292,9 @@ async function sweepPage(id) {
     const key = JSON.stringify(tab.rows.map(r => tab.columns.map(c => r[c])));
     if (key !== lastTable) {
       lastTable = key;
-      document.getElementById("plots").replaceChildren(...sweepPlots(sweep, tab.columns, tab.rows));
+      const reference = await get(`/sweeps/${id}/reference`);
+      document.getElementById("plots").replaceChildren(
+        ...sweepPlots(sweep, tab.columns, tab.rows, reference));
       // ms from the navigation's start to the first drawn plots (the page-speed test reads it)
       if (!main.dataset.plottedAt) main.dataset.plottedAt = String(performance.now());
     }
@@ -344,12 +364,12 @@ async function jobPage(id) {
         err.residuals && err.residuals.length ? chart("Newton residuals", "iteration", ["residual"],
           [err.residuals.map((_, i) => i), err.residuals.map(v => v > 0 ? v : null)], null,
           {scales: {x: {time: false}, y: {distr: 3}}}) : null) : null);
-    put(document.getElementById("details"),
-        h("div", {}, h("h2", {}, "Parameters"), kv(job.params)),
-        h("div", {}, h("h2", {}, "Quantities"), kv(job.quantities)));
+    let reference = {};
     if (job.result && !plotted && done) {
       plotted = true;
-      const s = (await get(`/jobs/${id}/series`)).series;
+      const answer = await get(`/jobs/${id}/series`);
+      const s = answer.series;
+      reference = answer.reference || {};
       const t = s.time || (Object.values(s)[0] || []).map((_, i) => i);
       const names = Object.keys(s).filter(k => k !== "time");
       document.getElementById("series").replaceChildren(...(names.length && t.length > 0
@@ -359,6 +379,18 @@ async function jobPage(id) {
       document.getElementById("series").replaceChildren(h("p", {class: "hint"},
         done ? "This job has no result." : "The series are shown once the job has finished."));
     }
+    // the quantities beside the published values the run was compared with
+    const qs = Object.entries(job.quantities || {}).map(([name, value]) => {
+      const ref = reference[name];
+      const rel = typeof ref === "number" && typeof value === "number" && ref !== 0
+        ? Math.abs(value - ref) / Math.abs(ref) : null;
+      return {name, value, reference: ref, "rel. error": rel};
+    });
+    const qcols = ["name", "value"].concat(Object.keys(reference).length ? ["reference", "rel. error"] : []);
+    put(document.getElementById("details"),
+        h("div", {}, h("h2", {}, "Parameters"), kv(job.params)),
+        h("div", {}, h("h2", {}, "Quantities"), table(qcols, qs,
+          (c, r) => c === "name" ? h("td", {}, r.name) : numCell(r[c]))));
     main.dataset.ready = done ? "done" : "polling";
     return done;
   }, 1000);
