@@ -168,6 +168,7 @@ class Browser:
         self.driver = webdriver.Chrome(service=Service(str(CHROMEDRIVER)), options=options)
         self.driver.set_page_load_timeout(30)
         self.requests: list[tuple[str, str]] = []
+        self.headers: dict[str, dict] = {}  # URL -> headers of its last request
 
     def urls(self) -> list[tuple[str, str]]:
         """Every request so far as (URL, URL of the document that made it), from the
@@ -177,6 +178,7 @@ class Browser:
             if message["method"] == "Network.requestWillBeSent":
                 params = message["params"]
                 self.requests.append((params["request"]["url"], params.get("documentURL", "")))
+                self.headers[params["request"]["url"]] = params["request"].get("headers", {})
         return self.requests
 
     def js(self, script: str, *args):
@@ -428,11 +430,26 @@ def test_token_asked_once_and_never_a_cookie(start_service, browser, tmp_path): 
                  "the sweep's page")
     assert len(table_of(browser)[1]) == 2
     assert all(int(p.get_attribute("data-points")) == 2 for p in browser.find_all(".plot"))
-    # asked once: a new page of the same tab needs no login; the token is in no cookie
-    browser.driver.get(guarded.url + "/")
-    browser.wait(lambda: browser.find(f"a[href='/ui/sweeps/{created['id']}']"), 30, "the list")
+    # asked once: a new page of the same tab needs no login, and a sweep submitted
+    # through the form runs
+    browser.driver.get(guarded.url + "/ui/new")
+    browser.wait(lambda: browser.find("#base-case"), 30, "the form")
     assert browser.find_all("#login") == []
+    fill(browser, "#base-case", "CSM1")
+    fill(browser, "#vary-order", "2, 3")
+    browser.find("#submit").click()
+    browser.wait(lambda: browser.find("main").get_attribute("data-ready") == "done" and
+                 "/ui/sweeps/" in browser.driver.current_url, 60, "the new sweep to finish")
+    new_id = browser.driver.current_url.rsplit("/", 1)[1]
+    assert new_id != created["id"] and len(table_of(browser)[1]) == 2
+    assert browser.text("#sweep-state") == "succeeded"
+    # the token went as the bearer header, never in a cookie
+    urls = browser.urls()
     assert browser.driver.get_cookies() == [] and browser.js("return document.cookie") == ""
+    api_calls = [u for u, _ in urls if u.startswith(guarded.url + "/sweeps")]
+    assert api_calls and all(browser.headers[u].get("Authorization") == "Bearer s3cret-token"
+                             for u in api_calls)
+    assert all("Cookie" not in h and "cookie" not in h for h in browser.headers.values())
     only_the_service(browser, guarded)
 
 

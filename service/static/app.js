@@ -142,7 +142,7 @@ function chart(title, xLabel, names, data, labels, opts, dashed) {
   const options = Object.assign({width: 520, height: 260, series,
     scales: {x: {time: false, range: labels ? [-0.5, labels.length - 0.5] : undefined}},
     axes: [x, {size: 72, values: tick}], legend: {live: true}}, opts || {});
-  if (!points) box.append(h("p", {class: "hint"}, "no values yet"));
+  if (!points) box.append(h("p", {class: "hint"}, "no values (yet)"));
   box.uplot = new uPlot(options, data, box);
   return box;
 }
