@@ -103,6 +103,33 @@ def test_series_route(api, tmp_path):
     assert body["reference"]["uy_A_mean"] == pytest.approx(-0.063607)
 
 
+@pytest.fixture(scope="module")
+def vtk_job(api) -> str:
+    """A finished job that wrote VTK files."""
+    job_id = api.post("/jobs", json={"scene": "turek_hron", "params": {
+        **WATCHABLE, "end_time": 0.1, "vtk": True, "vtk_every": 5}}).json()["id"]
+    assert wait_job(api, job_id)["state"] == "succeeded"
+    return job_id
+
+
+def test_vtk_zip(api, vtk_job):
+    import io
+    import zipfile
+
+    plain = api.post("/jobs", json={"scene": "turek_hron", "params": STEADY}).json()["id"]
+    wait_job(api, plain)
+    assert api.get(f"/jobs/{vtk_job}/series").json()["vtk"] == f"/jobs/{vtk_job}/vtk.zip"
+    answer = api.get(f"/jobs/{vtk_job}/vtk.zip")
+    assert answer.status_code == 200 and answer.headers["content-type"] == "application/zip"
+    names = zipfile.ZipFile(io.BytesIO(answer.content)).namelist()
+    assert f"{vtk_job}/fields.pvd" in names and any(n.endswith(".vtu") for n in names), names
+    assert not any(n.endswith(".h5") for n in names)
+    assert api.get(f"/jobs/{plain}/series").json()["vtk"] is None
+    none = api.get(f"/jobs/{plain}/vtk.zip")
+    assert none.status_code == 404 and "wrote no VTK files" in none.json()["detail"]
+    assert api.get("/jobs/nope/vtk.zip").status_code == 404
+
+
 def test_series_route_before_a_result(start_service, tmp_path):  # noqa: F811
     queued = start_service(workers=0, data_dir=tmp_path / "queued")
     with http(queued) as client:
@@ -368,6 +395,13 @@ def test_failed_job_page_shows_the_typed_error(svc, api, browser, tmp_path):
     residuals = browser.find("#job-error .plot[data-title='Newton residuals']")
     assert json.loads(residuals.get_attribute("data-values"))[1] == error["residuals"]
     browser.driver.save_screenshot(str(tmp_path / "failed-job.png"))
+    only_the_service(browser, svc)
+
+
+def test_job_page_links_the_vtk_zip(svc, vtk_job, browser):
+    browser.driver.get(f"{svc.url}/ui/jobs/{vtk_job}")
+    link = browser.wait(lambda: browser.find("#vtk"), 30, "the VTK link")
+    assert link.text == "Download the VTK files (zip, for ParaView)"
     only_the_service(browser, svc)
 
 

@@ -1,6 +1,6 @@
 """The results page: ``GET /`` and the sweep, job and submit pages, their static files,
-and the JSON routes the page needs (``GET /jobs/{id}/series``, ``GET /overview``,
-``GET /sweeps/{id}/reference``).
+and the routes the page needs (``GET /jobs/{id}/series``, ``GET /jobs/{id}/vtk.zip``,
+``GET /overview``, ``GET /sweeps/{id}/reference``).
 
 The pages are one HTML shell (``service/static/index.html``) that a small script
 fills in from the JSON routes; the shell and the static files need no token (they
@@ -13,7 +13,10 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import tempfile
 import time
+import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +24,7 @@ from fastapi import APIRouter, FastAPI, HTTPException
 from fastapi.openapi.docs import get_swagger_ui_html
 from fastapi.responses import FileResponse, HTMLResponse
 from fastapi.staticfiles import StaticFiles
+from starlette.background import BackgroundTask
 
 from ..deps import SettingsDep, StoreDep
 from ..store import TERMINAL
@@ -75,7 +79,8 @@ def _finite(values) -> list[float | None]:
 @api.get("/jobs/{job_id}/series")
 def get_series(job_id: str, store: StoreDep, settings: SettingsDep) -> dict[str, Any]:
     """The time series of the job's result (``series["time"]`` holds the times; NaN is null)
-    and the published reference values of its quantities; 404 while the job has no result."""
+    the published reference values of its quantities and the address of the zip of its VTK
+    files (``null`` if it wrote none); 404 while the job has no result."""
     job = load_job(store, job_id)
     results = settings.results_dir.resolve()
     path = (results / f"{job['id']}.h5").resolve()
@@ -86,8 +91,9 @@ def get_series(job_id: str, store: StoreDep, settings: SettingsDep) -> dict[str,
 
     result = Result.from_hdf5(path)
     series = {name: _finite(values.reshape(-1)) for name, values in result.series.items()}
+    vtk = f"/jobs/{job['id']}/vtk.zip" if vtk_files(settings, job) else None
     return {"job_id": job["id"], "status": result.status, "series": series,
-            "reference": result.metadata.get("reference") or {}}
+            "reference": result.metadata.get("reference") or {}, "vtk": vtk}
 
 
 def _reference(path: Path) -> dict[str, float]:
@@ -97,6 +103,38 @@ def _reference(path: Path) -> dict[str, float]:
     with h5py.File(path, "r") as f:
         metadata = json.loads(f.attrs["metadata"])
     return metadata.get("reference") or {}
+
+
+#: the files of a job's output directory that ParaView reads
+VTK_SUFFIXES = (".pvd", ".vtu", ".pvtu", ".vtk", ".vtp")
+
+
+def vtk_files(settings, job: dict) -> list[Path]:
+    """The VTK files a job's scene wrote (``data/outputs/<job>/``), if any."""
+    outputs = (settings.data_dir / "outputs").resolve()
+    folder = (outputs / job["id"]).resolve()
+    if folder.parent != outputs or not folder.is_dir():
+        return []
+    return sorted(p for p in folder.rglob("*") if p.is_file() and p.suffix in VTK_SUFFIXES)
+
+
+@api.get("/jobs/{job_id}/vtk.zip", response_class=FileResponse,
+         responses={200: {"content": {"application/zip": {}}}})
+def get_vtk_zip(job_id: str, store: StoreDep, settings: SettingsDep) -> FileResponse:
+    """A zip of the VTK files the job wrote (for ParaView: open its ``.pvd``); 404 if none."""
+    job = load_job(store, job_id)
+    files = vtk_files(settings, job)
+    if not files:
+        raise HTTPException(status_code=404, detail=f"job {job_id!r} wrote no VTK files "
+                            "(run it with the scene's vtk parameter where it has one)")
+    folder = files[0].parent if len(files) == 1 else Path(os.path.commonpath(files))
+    handle, name = tempfile.mkstemp(suffix=".zip", dir=settings.data_dir)
+    os.close(handle)
+    with zipfile.ZipFile(name, "w", zipfile.ZIP_DEFLATED) as archive:
+        for path in files:
+            archive.write(path, f"{job['id']}/{path.relative_to(folder).as_posix()}")
+    return FileResponse(name, media_type="application/zip", filename=f"{job['id']}-vtk.zip",
+                        background=BackgroundTask(os.unlink, name))
 
 
 @api.get("/sweeps/{sweep_id}/reference")

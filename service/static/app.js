@@ -355,7 +355,7 @@ async function jobPage(id) {
         pr.sim_time === null ? "" : `simulated ${fmt(pr.sim_time)} / ${fmt(pr.end_time)} s`,
         job.wall_time_s ? `wall time ${dur(job.wall_time_s)}` : "",
         job.ndof ? `${job.ndof} unknowns` : ""].filter(Boolean).join("; ")),
-      job.result ? h("p", {}, h("a", {href: "#", id: "download", onclick: ev => {
+      job.result ? h("p", {id: "downloads"}, h("a", {href: "#", id: "download", onclick: ev => {
         ev.preventDefault(); download(job.result, id + ".h5"); }}, "Download the HDF5 result")) : null,
       err ? h("div", {id: "job-error"}, h("h2", {}, "Error: " + err.reason),
         h("p", {}, err.message || ""),
@@ -370,6 +370,10 @@ async function jobPage(id) {
       const answer = await get(`/jobs/${id}/series`);
       const s = answer.series;
       reference = answer.reference || {};
+      if (answer.vtk) {
+        document.getElementById("downloads").append(" · ", h("a", {href: "#", id: "vtk", onclick: ev => {
+          ev.preventDefault(); download(answer.vtk, id + "-vtk.zip"); }}, "Download the VTK files (zip, for ParaView)"));
+      }
       const t = s.time || (Object.values(s)[0] || []).map((_, i) => i);
       const names = Object.keys(s).filter(k => k !== "time");
       document.getElementById("series").replaceChildren(...(names.length && t.length > 0
