@@ -412,35 +412,40 @@ def test_sweep_page_of_25_jobs_loads_fast_while_workers_are_busy(svc, api, brows
                                     "vary": {"order": [2, 3, 4, 5, 6],
                                              "level": [0, 1, 2, 3, 4]}}).json()
     assert big["total"] == 25
-    wait_for(lambda: api.get(f"/sweeps/{busy['id']}").json()["progress"]["counts"]["running"] == 2,
-             30, what="both workers busy")
-    browser.driver.get(svc.url + "/")  # from the list, as a user comes
-    browser.wait(lambda: browser.find(f"a[href='/ui/sweeps/{big['id']}']"), 10, "the list")
-    times = []
-    for _ in range(3):
-        browser.driver.get(f"{svc.url}/ui/sweeps/{big['id']}")
-        browser.wait(lambda: browser.find("main").get_attribute("data-plotted-at"), 10,
-                     "the plots")
-        times.append(float(browser.find("main").get_attribute("data-plotted-at")) / 1000)
-        assert len(browser.find_all(".plot canvas")) == 2  # ux_A, uy_A
-        assert len(table_of(browser)[1]) == 25
-    assert api.get(f"/sweeps/{busy['id']}").json()["progress"]["counts"]["running"] == 2
-    print(f"navigation to drawn plots of a 25-job sweep: {', '.join(f'{t:.3f}' for t in times)} s")
-    assert sorted(times)[1] < 1.0, times
-    # two varied parameters: one curve per level
-    plot = browser.find(".plot[data-title='uy_A']")
-    data = json.loads(plot.get_attribute("data-values"))
-    assert data[0] == [2, 3, 4, 5, 6] and len(data) == 1 + 5
-    # the cancel buttons: one job, then the sweep
-    browser.wait(lambda: browser.find(".cancel-job"), 10, "a job's cancel button").click()
-    wait_for(lambda: api.get(f"/sweeps/{big['id']}").json()["progress"]["counts"]["cancelled"]
-             == 1, 30, what="the job cancelled from the page")
-    browser.wait(lambda: browser.find("#cancel-sweep"), 10, "the sweep's cancel button").click()
-    browser.wait(lambda: browser.text("#sweep-state") == "cancelled", 30, "the sweep cancelled")
-    assert api.get(f"/sweeps/{big['id']}").json()["state"] == "cancelled"
-    api.post(f"/sweeps/{busy['id']}/cancel")
-    wait_sweep(api, busy["id"])
-    only_the_service(browser, svc)
+    def running() -> int:
+        return api.get(f"/sweeps/{busy['id']}").json()["progress"]["counts"]["running"]
+    try:
+        wait_for(lambda: running() == 2, 30, what="both workers busy")
+        browser.driver.get(svc.url + "/")  # from the list, as a user comes
+        browser.wait(lambda: browser.find(f"a[href='/ui/sweeps/{big['id']}']"), 10, "the list")
+        times = []
+        for _ in range(3):
+            browser.driver.get(f"{svc.url}/ui/sweeps/{big['id']}")
+            browser.wait(lambda: browser.find("main").get_attribute("data-plotted-at"), 10,
+                         "the plots")
+            times.append(float(browser.find("main").get_attribute("data-plotted-at")) / 1000)
+            assert len(browser.find_all(".plot canvas")) == 2  # ux_A, uy_A
+            assert len(table_of(browser)[1]) == 25
+        assert running() == 2
+        print("navigation to drawn plots of a 25-job sweep:",
+              ", ".join(f"{t:.3f}" for t in times), "s")
+        assert sorted(times)[1] < 1.0, times
+        # two varied parameters: one curve per level
+        plot = browser.find(".plot[data-title='uy_A']")
+        data = json.loads(plot.get_attribute("data-values"))
+        assert data[0] == [2, 3, 4, 5, 6] and len(data) == 1 + 5
+        # the cancel buttons: one job, then the sweep
+        browser.wait(lambda: browser.find(".cancel-job"), 10, "a job's cancel button").click()
+        wait_for(lambda: api.get(f"/sweeps/{big['id']}").json()["progress"]["counts"]["cancelled"]
+                 == 1, 30, what="the job cancelled from the page")
+        browser.wait(lambda: browser.find("#cancel-sweep"), 10, "the sweep's cancel button").click()
+        browser.wait(lambda: browser.text("#sweep-state") == "cancelled", 30, "the sweep cancelled")
+        assert api.get(f"/sweeps/{big['id']}").json()["state"] == "cancelled"
+        only_the_service(browser, svc)
+    finally:  # free the workers for the next tests
+        for sweep in (big, busy):
+            api.post(f"/sweeps/{sweep['id']}/cancel")
+            wait_sweep(api, sweep["id"])
 
 
 def test_token_asked_once_and_never_a_cookie(start_service, browser, tmp_path):  # noqa: F811
@@ -516,6 +521,8 @@ def test_client_bar_moves_with_the_running_jobs(api, svc, monkeypatch):
         bar.refresh = record
         return bar
     monkeypatch.setattr(client_module, "_progress_bar", recording)
+    wait_for(lambda: api.get("/healthz").json()["jobs"]["running"] == 0, 60,
+             what="the workers free")
     created = api.post("/sweeps", json={"scene": "turek_hron", "base": WATCHABLE,
                                         "vary": {"end_time": [0.6, 0.8]}}).json()
     start = time.monotonic()

@@ -219,12 +219,16 @@ async function sweepPage(id) {
     h("div", {id: "errors"}));
   document.getElementById("csv").addEventListener("click", ev => {
     ev.preventDefault(); download(`/sweeps/${id}/table?format=csv`, `sweep-${id}.csv`); });
-  let lastTable = null;
+  let lastTable = null;  // the plotted values
   poll(async () => {
-    const [sweep, tab] = await Promise.all([get("/sweeps/" + id),
-                                            get(`/sweeps/${id}/table?format=json`)]);
-    const running = await Promise.all(sweep.progress.running.map(async r =>
-      ({...r, job: await get("/jobs/" + r.id)})));
+    // one round of requests at once (the reference values only the first time; later
+    // when the table changed)
+    const first = lastTable === null;
+    const [sweep, tab, runningJobs, firstReference] = await Promise.all([
+      get("/sweeps/" + id), get(`/sweeps/${id}/table?format=json`), get("/jobs?state=running"),
+      first ? get(`/sweeps/${id}/reference`) : null]);
+    const startedAt = Object.fromEntries(runningJobs.map(j => [j.id, j.started_at]));
+    const running = sweep.progress.running.map(r => ({...r, job: {started_at: startedAt[r.id]}}));
     const done = TERMINAL.includes(sweep.state);
     const p = sweep.progress;
     put(document.getElementById("summary"),
@@ -292,7 +296,7 @@ async function sweepPage(id) {
     const key = JSON.stringify(tab.rows.map(r => tab.columns.map(c => r[c])));
     if (key !== lastTable) {
       lastTable = key;
-      const reference = await get(`/sweeps/${id}/reference`);
+      const reference = first ? firstReference : await get(`/sweeps/${id}/reference`);
       document.getElementById("plots").replaceChildren(
         ...sweepPlots(sweep, tab.columns, tab.rows, reference));
       // ms from the navigation's start to the first drawn plots (the page-speed test reads it)
