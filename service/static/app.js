@@ -270,7 +270,7 @@ async function sweepPage(id) {
       h("p", {id: "overall"}, bar(work / Math.max(1, p.total)), ` ${p.done} / ${p.total} jobs done`,
         running.length ? `, ${running.length} running` : "", queued ? `, ${queued} queued` : "",
         sweepLeft !== null ? `; about ${dur(sweepLeft)} left` : ""),
-      rrows.length ? table(["job", "simulated time", "", "running for", "time left", ""], rrows,
+      rrows.length ? table(["job", "simulated time", "", "running for", "time left"], rrows,
         (c, r) => {
           switch (c) {
             case "job": return h("td", {}, h("a", {href: "/ui/jobs/" + r.id}, r.id.slice(0, 8)));
@@ -463,7 +463,8 @@ async function newPage() {
         const i = loc.findIndex(x => x === "base" || x === "vary");
         const name = d.param || (i >= 0 ? loc[i + 1] : null);
         const span = name ? document.getElementById("err-" + name) : null;
-        const text = d.msg + (d.allowed ? " (allowed: " + d.allowed + ")" : "");
+        const text = d.msg + (d.allowed && !String(d.msg).includes(d.allowed)
+                              ? " (allowed: " + d.allowed + ")" : "");
         if (span) span.textContent = text;
         else general.textContent += text + " ";
       }
