@@ -395,6 +395,11 @@ def test_failed_job_page_shows_the_typed_error(svc, api, browser, tmp_path):
     residuals = browser.find("#job-error .plot[data-title='Newton residuals']")
     assert json.loads(residuals.get_attribute("data-values"))[1] == error["residuals"]
     browser.driver.save_screenshot(str(tmp_path / "failed-job.png"))
+    # an unknown sweep or job: the service's 404 on the page
+    for page, detail in (("/ui/sweeps/nope", "no sweep 'nope'"),
+                         ("/ui/jobs/nope", "no job 'nope'")):
+        browser.driver.get(svc.url + page)
+        assert browser.wait(lambda: browser.text("#page-error"), 10, "the 404") == detail
     only_the_service(browser, svc)
 
 

@@ -103,6 +103,7 @@ function poll(render, period) {
     catch (e) {
       if (e instanceof Unauthorized) return login();
       showError(e);
+      if (e instanceof HttpError && e.status === 404) return;  // no such sweep or job
     }
     if (!done) timer = setTimeout(tick, period);
   };
