@@ -229,6 +229,14 @@ class Browser:
                 return None
         return wait_for(check, timeout, interval=0.1, what=what)
 
+    def click(self, css: str, timeout: float = 10) -> None:
+        """Click the element ``css`` once it is there (again if the page redrew it
+        meanwhile: polled parts are replaced every second)."""
+        def clicked():
+            self.find(css).click()
+            return True
+        self.wait(clicked, timeout, f"{css} to click")
+
     def text(self, css: str) -> str:
         return self.find(css).text
 
@@ -291,7 +299,7 @@ def test_submit_watch_and_inspect_a_sweep(svc, api, browser, tmp_path):
     shots.mkdir()
     browser.driver.get(svc.url + "/")
     browser.wait(lambda: browser.find("#sweeps"), what="the list of sweeps")
-    browser.find("a[href='/ui/new']").click()
+    browser.click("header a[href='/ui/new']")
     browser.wait(lambda: browser.find("#base-case"), what="the form")
     # a bad value: the server's 422 shows next to the field it names
     fill(browser, "#base-case", "CSM3")
@@ -358,7 +366,7 @@ def test_submit_watch_and_inspect_a_sweep(svc, api, browser, tmp_path):
     browser.driver.save_screenshot(str(shots / "sweep.png"))
     # a job's page: state, parameters and its series plots
     job_id = table["rows"][1]["job_id"]
-    browser.find(f"#sweep-table a[href='/ui/jobs/{job_id}']").click()
+    browser.click(f"#sweep-table a[href='/ui/jobs/{job_id}']")
     browser.wait(lambda: browser.find("main").get_attribute("data-ready") == "done" and
                  browser.find_all("#series .plot canvas"), 30, "the job's series plots")
     assert browser.text("#job-state") == "succeeded"
@@ -436,14 +444,15 @@ def test_sweep_page_of_25_jobs_loads_fast_while_workers_are_busy(svc, api, brows
               ", ".join(f"{t:.3f}" for t in times), "s")
         assert sorted(times)[1] < 1.0, times
         # two varied parameters: one curve per level
-        plot = browser.find(".plot[data-title='uy_A']")
-        data = json.loads(plot.get_attribute("data-values"))
+        data = json.loads(browser.wait(lambda: browser.js(
+            "return document.querySelector(\".plot[data-title='uy_A']\").dataset.values"),
+            10, "the plot's values"))
         assert data[0] == [2, 3, 4, 5, 6] and len(data) == 1 + 5
         # the cancel buttons: one job, then the sweep
-        browser.wait(lambda: browser.find(".cancel-job"), 10, "a job's cancel button").click()
+        browser.click(".cancel-job")
         wait_for(lambda: api.get(f"/sweeps/{big['id']}").json()["progress"]["counts"]["cancelled"]
                  == 1, 30, what="the job cancelled from the page")
-        browser.wait(lambda: browser.find("#cancel-sweep"), 10, "the sweep's cancel button").click()
+        browser.click("#cancel-sweep")
         browser.wait(lambda: browser.text("#sweep-state") == "cancelled", 30, "the sweep cancelled")
         assert api.get(f"/sweeps/{big['id']}").json()["state"] == "cancelled"
         only_the_service(browser, svc)
@@ -467,9 +476,7 @@ def test_token_asked_once_and_never_a_cookie(start_service, browser, tmp_path): 
     browser.wait(lambda: "refused" in browser.text("#login"), 30, "the refusal")
     fill(browser, "#token", "s3cret-token")
     browser.find("#login button").click()
-    link = browser.wait(lambda: browser.find(f"a[href='/ui/sweeps/{created['id']}']"), 30,
-                        "the sweep listed")
-    link.click()
+    browser.click(f"a[href='/ui/sweeps/{created['id']}']", 30)
     browser.wait(lambda: browser.find("main").get_attribute("data-ready") == "done", 30,
                  "the sweep's page")
     assert len(table_of(browser)[1]) == 2
