@@ -269,6 +269,12 @@ FISH_CASES = (
     Case("fish_1hz_square_2d", "robotic_fish",
          {**_FISH_2D_DISPLACEMENT, "frequency": 1.0, **_SQUARE}, _FISH_QUICK_SQUARE,
          "2D section, 1 Hz, square drive swinging over 5 ms, W = 0.5 mm"),
+    Case("fish_1hz_sine_2d_hu_washizu", "robotic_fish",
+         {**_FISH_2D, "frequency": 1.0, "waveform": "sine"}, _FISH_QUICK,
+         "2D section, 1 Hz, sine drive, W = 0.5 mm, the Hu-Washizu form (the default)"),
+    Case("fish_1hz_square_2d_hu_washizu", "robotic_fish",
+         {**_FISH_2D, "frequency": 1.0, **_SQUARE}, _FISH_QUICK_SQUARE,
+         "2D section, 1 Hz, square drive swinging over 5 ms, the Hu-Washizu form (the default)"),
 )
 
 _TAIL_1HZ = {"experiment": 24.7, "simulation": 34.0}
@@ -305,6 +311,12 @@ FISH_ROWS = (
     Row("tail_1hz_square_2d", "tail-end amplitude at 1 Hz, square (2D section)",
         "fish_1hz_square_2d", quantity("tail_amplitude"), "mm", 1e3, _TAIL_1HZ, _TAIL_WHERE,
         _TAIL_COND + "; here the 2D section", evidence=_WITH_LARGEST),
+    Row("tail_1hz_sine_2d_hu_washizu", "tail-end amplitude at 1 Hz, sine (2D, Hu-Washizu)",
+        "fish_1hz_sine_2d_hu_washizu", quantity("tail_amplitude"), "mm", 1e3, _TAIL_1HZ,
+        _TAIL_WHERE, _TAIL_COND + "; here the 2D section", evidence=_STEADY),
+    Row("tail_1hz_square_2d_hu_washizu", "tail-end amplitude at 1 Hz, square (2D, Hu-Washizu)",
+        "fish_1hz_square_2d_hu_washizu", quantity("tail_amplitude"), "mm", 1e3, _TAIL_1HZ,
+        _TAIL_WHERE, _TAIL_COND + "; here the 2D section", evidence=_WITH_LARGEST),
 )
 
 # -- Sayahkarajy & Witte 2024 -----------------------------------------------------
