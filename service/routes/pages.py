@@ -26,7 +26,10 @@ from fastapi.responses import FileResponse, HTMLResponse
 from fastapi.staticfiles import StaticFiles
 from starlette.background import BackgroundTask
 
+from workbench.errors import short_repr
+
 from ..deps import SettingsDep, StoreDep
+from ..schemas import error_responses
 from ..store import TERMINAL
 from ..views import counts_of, sweep_state
 from .jobs import load_job
@@ -38,7 +41,7 @@ CSP = ("default-src 'self'; style-src 'self' 'unsafe-inline'; img-src 'self' dat
        "connect-src 'self'; frame-ancestors 'none'; base-uri 'none'; form-action 'none'")
 
 pages = APIRouter(tags=["pages"], include_in_schema=False)
-api = APIRouter(tags=["pages"])
+api = APIRouter(tags=["pages"], responses=error_responses(400, 401, 403, 404, 503))
 
 
 def shell() -> FileResponse:
@@ -85,8 +88,8 @@ def get_series(job_id: str, store: StoreDep, settings: SettingsDep) -> dict[str,
     results = settings.results_dir.resolve()
     path = (results / f"{job['id']}.h5").resolve()
     if not job["has_result"] or path.parent != results or not path.is_file():
-        raise HTTPException(status_code=404, detail=f"job {job_id!r} has no result yet "
-                            f"(state {job['state']}), so no series")
+        raise HTTPException(status_code=404, detail=f"job {short_repr(job_id)} has no "
+                            f"result yet (state {job['state']}), so no series")
     from workbench.result import Result
 
     result = Result.from_hdf5(path)
@@ -125,8 +128,8 @@ def get_vtk_zip(job_id: str, store: StoreDep, settings: SettingsDep) -> FileResp
     job = load_job(store, job_id)
     files = vtk_files(settings, job)
     if not files:
-        raise HTTPException(status_code=404, detail=f"job {job_id!r} wrote no VTK files "
-                            "(run it with the scene's vtk parameter where it has one)")
+        raise HTTPException(status_code=404, detail=f"job {short_repr(job_id)} wrote no VTK "
+                            "files (run it with the scene's vtk parameter where it has one)")
     folder = files[0].parent if len(files) == 1 else Path(os.path.commonpath(files))
     handle, name = tempfile.mkstemp(suffix=".zip", dir=settings.data_dir)
     os.close(handle)
@@ -144,7 +147,7 @@ def get_reference(sweep_id: str, store: StoreDep,
     (the scene's validation reference, e.g. Turek-Hron's benchmark values); jobs without
     a result or a reference are left out."""
     if store.sweep(sweep_id) is None:
-        raise HTTPException(status_code=404, detail=f"no sweep {sweep_id!r}")
+        raise HTTPException(status_code=404, detail=f"no sweep {short_repr(sweep_id)}")
     results = settings.results_dir.resolve()
     out = {}
     for job in store.sweep_jobs(sweep_id):
