@@ -487,10 +487,10 @@ FINDINGS = {
                           "halved attempts (failed_steps); not steady, no amplitude",
     "tail_1hz_square_2d_hu_washizu": (
         "cycles 2-5 swing 40.6, 37.2, 39.1, 40.4 mm (about 1.3 times the sine's; 3 % last "
-        "change); at the sixth cycle's first switch (t = 5.0 s) the tail overshoots to 75 mm, at 5.25 s "
-        "to 112 mm, the fluid cells at the tail tip fold (det F 0.15) and Newton fails at "
-        "5.278 s; the displacement form failed the same way a cycle earlier: a late "
-        "breakdown at a switch, not a growing response. Cause not yet found"),
+        "change); at the sixth cycle's first switch (t = 5.0 s) the tail overshoots to 75 "
+        "mm, at 5.25 s to 112 mm, the fluid cells at the tail tip fold (det F 0.15) and "
+        "Newton fails at 5.278 s; the displacement form failed the same way a cycle "
+        "earlier: a late breakdown at a switch, not a growing response. Cause not yet found"),
     "tail_1hz_sine_2d_hu_washizu": "the same run in the displacement form gives 29.88 mm "
                                    "(tail_1hz_sine_2d): the form is not the gap",
     "tail_1hz_sine_3d_paper_W": "the 2D section with this W curls until Newton fails "
