@@ -127,3 +127,30 @@ def test_readme_result_tables_name_their_source():
     assert counted, "no tables found in the README's scene, verification and performance sections"
     assert not missing, ("rows with numbers but no link to the doc or JSON holding them:\n"
                          + "\n".join(missing))
+
+
+def _validation_row(scene, key):
+    import json
+
+    report = json.loads((ROOT / "docs" / "figures" / f"validation_{scene}.json").read_text())
+    return next(r for r in report["rows"] if r["key"] == key)
+
+
+def test_readme_scene_numbers_are_the_validation_studys():
+    """The scene table's distances from the papers are those docs/figures holds (written
+    by ``python -m studies.validation``): a new run that moves them fails here until the
+    README says so."""
+    text = README.read_text()
+    fish = re.search(r"tail at 1 Hz \+(\d+) % against the experiment", text)
+    assert fish, "the fish's row names its 1 Hz tail distance"
+    assert int(fish[1]) == round(100 * _validation_row("robotic_fish",
+                                                       "tail_1hz_sine_2d")["difference"])
+    eel = re.search(r"body wave ([\d.]+) body lengths against ([\d.]+)", text)
+    assert eel, "the eel's row names its body wave"
+    row = _validation_row("soft_eel", "wavelength_fluid_imposed")
+    assert float(eel[1]) == round(row["value"], 2)
+    assert float(eel[2]) == row["paper"]["experiment"]
+    tip = re.search(r"tip under gravity (\d+) % off in x, (\d+) % in y", text)
+    assert tip, "the actuator's row names its gravity tip distances"
+    for got, key in zip(tip.groups(), ("tip_dx_gravity_3d", "tip_dy_gravity_3d")):
+        assert int(got) == round(100 * abs(_validation_row("pneunet", key)["difference"]))
