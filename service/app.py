@@ -56,8 +56,27 @@ def create_app(settings: Settings, lock: bool = True) -> FastAPI:
         return JSONResponse(status_code=422, content={"detail": [exc.to_dict()]})
 
     guard.install(app, settings)  # Host, Origin, body size, token; the other 4xx and 503
-
+    if not settings.token:
+        _without_security(app)
     return app
+
+
+def _without_security(app: FastAPI) -> None:
+    """Leave the bearer scheme out of the OpenAPI schema of a service without a token."""
+    plain = app.openapi
+
+    def openapi() -> dict:
+        if app.openapi_schema is None:
+            schema = plain()
+            schema.get("components", {}).pop("securitySchemes", None)
+            for path in schema.get("paths", {}).values():
+                for operation in path.values():
+                    if isinstance(operation, dict):
+                        operation.pop("security", None)
+            app.openapi_schema = schema
+        return app.openapi_schema
+
+    app.openapi = openapi
 
 
 __all__ = ["create_app", "DataDirInUse"]

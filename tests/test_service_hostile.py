@@ -551,6 +551,18 @@ def test_openapi_lists_the_error_answers(api):
     assert {"limit", "cursor"} <= params
 
 
+def test_openapi_names_the_bearer_scheme_only_with_a_token(api, start_service):  # noqa: F811
+    plain = api.get("/openapi.json").json()
+    assert "securitySchemes" not in plain.get("components", {})
+    assert all("security" not in op for path in plain["paths"].values()
+               for op in path.values() if isinstance(op, dict))
+    svc = start_service(workers=0, token="s3cret")
+    with http(svc) as client:  # the schema itself needs no token
+        guarded = client.get("/openapi.json").json()
+    assert "HTTPBearer" in guarded["components"]["securitySchemes"]
+    assert guarded["paths"]["/sweeps"]["post"]["security"] == [{"HTTPBearer": []}]
+
+
 def test_client_follows_the_pages(start_service):  # noqa: F811
     svc = start_service(workers=0)
     client = svc.client()
