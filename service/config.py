@@ -39,6 +39,7 @@ class Settings:
     log_level: str = "info"
     max_body_bytes: int = 1_048_576
     max_queued_jobs: int = 10_000
+    max_steps: int = 1_000_000
     db_timeout_s: float = 10.0
 
     @property
@@ -143,6 +144,8 @@ _OPTIONS: dict[str, tuple[Callable[[str], Any], str]] = {
                        "refused with 413 before it is read (default 1048576)"),
     "max_queued_jobs": (_int_at_least(1), "most jobs waiting in the queue; a submission "
                         "beyond it is refused with 429 (default 10000)"),
+    "max_steps": (_int_at_least(1), "most time steps a job may take (end time over step); "
+                  "a longer run is refused with 422 (default 1000000)"),
     "db_timeout_s": (_positive_float, "seconds a request waits for a locked database before "
                      "it is answered 503 (default 10)"),
 }

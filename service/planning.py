@@ -82,16 +82,40 @@ def find_scene(name: str):
                            "scene", name, err.allowed) from None
 
 
-def _job(scene, values: Mapping[str, Any], varied: Sequence[str], where) -> JobSpec:
+def _job(scene, values: Mapping[str, Any], varied: Sequence[str], where,
+         max_steps: float | None = None) -> JobSpec:
     from workbench.errors import InputError
 
     try:
         cfg = scene.make_config(dict(values), strict=True)
     except InputError as err:
         raise RequestError(where(err.param), str(err), err.param, err.value, err.allowed) from None
+    if max_steps is not None:
+        # a single job's parameters, or the sweep's combination that makes it too long
+        _check_steps(cfg, max_steps, ["params"] if where(None)[0] == "params" else ["vary"])
     params = scene.params_of(cfg)
     return JobSpec(scene=scene.name, params=params, varied={k: params[k] for k in varied},
                    headline=list(scene.headline(cfg)))
+
+
+def time_steps(cfg) -> float:
+    """The time steps a run of ``cfg`` takes (its end time over its step; 0 if steady)."""
+    if getattr(cfg, "steady", True) or not hasattr(cfg, "t_end"):
+        return 0.0
+    try:
+        return cfg.t_end / cfg.time_step
+    except (ZeroDivisionError, OverflowError):
+        return math.inf
+
+
+def _check_steps(cfg, max_steps: float, loc: Sequence[str | int]) -> None:
+    """Refuse a run of more than ``max_steps`` time steps before it is queued."""
+    steps = time_steps(cfg)
+    if not steps <= max_steps:
+        raise RequestError(loc, f"the run would take {steps:.3g} time steps, at most "
+                           f"{max_steps:g} are allowed (--max-steps): a shorter end time "
+                           "or a longer time step", None, shorten(steps),
+                           f"at most {max_steps:g} time steps")
 
 
 def _check_value(scene, name: str, value: Any, loc: Sequence[str | int]) -> None:
@@ -108,14 +132,15 @@ def _check_value(scene, name: str, value: Any, loc: Sequence[str | int]) -> None
         raise RequestError(loc, str(err), err.param, err.value, err.allowed) from None
 
 
-def plan_job(scene_name: str, params: Mapping[str, Any]) -> JobSpec:
-    """The validated job of ``POST /jobs``."""
+def plan_job(scene_name: str, params: Mapping[str, Any],
+             max_steps: float | None = None) -> JobSpec:
+    """The validated job of ``POST /jobs`` (of at most ``max_steps`` time steps)."""
     scene = find_scene(scene_name)
-    return _job(scene, params, (), lambda p: ["params", p])
+    return _job(scene, params, (), lambda p: ["params", p], max_steps)
 
 
 def plan_sweep(scene_name: str, base: Mapping[str, Any], vary: Mapping[str, Sequence[Any]],
-               max_jobs: int) -> list[JobSpec]:
+               max_jobs: int, max_steps: float | None = None) -> list[JobSpec]:
     """The validated jobs of ``POST /sweeps``: the cartesian product of ``vary`` over ``base``.
 
     Raises :class:`RequestError` for an unknown scene, an empty ``vary`` or an
@@ -156,5 +181,5 @@ def plan_sweep(scene_name: str, base: Mapping[str, Any], vary: Mapping[str, Sequ
     for combo in itertools.product(*(range(len(vary[n])) for n in names)):
         values = dict(base)
         values.update({n: vary[n][i] for n, i in zip(names, combo, strict=True)})
-        jobs.append(_job(scene, values, names, where(combo)))
+        jobs.append(_job(scene, values, names, where(combo), max_steps))
     return jobs

@@ -638,3 +638,22 @@ def test_files_left_readable_are_made_private(start_service, tmp_path):  # noqa:
     assert stat.S_IMODE(data.stat().st_mode) == 0o700
     assert stat.S_IMODE((data / "results").stat().st_mode) == 0o700
     assert stat.S_IMODE(old.stat().st_mode) == 0o600
+
+
+@pytest.mark.parametrize("params", [{"case": "CSM3", "end_time": 1e308, "dt": 5e-324},
+                                    {"case": "CSM3", "end_time": 2e4, "dt": 0.01}])
+def test_a_run_of_too_many_steps_is_refused_before_it_is_queued(api, params):
+    answer = api.post("/jobs", json={"scene": "turek_hron", "params": params})
+    assert answer.status_code == 422
+    detail = answer.json()["detail"][0]
+    assert detail["loc"][-1] == "params" and "time steps" in detail["msg"]
+    assert "--max-steps" in detail["msg"]
+    sweep = api.post("/sweeps", json={"scene": "turek_hron", "base": {"case": "CSM3"},
+                                      "vary": {"end_time": [6.0, 2e4]}})
+    assert sweep.status_code == 422 and "time steps" in sweep.json()["detail"][0]["msg"]
+
+
+def test_a_run_within_the_steps_bound_is_queued(api):
+    answer = api.post("/jobs", json={"scene": "turek_hron",
+                                     "params": {"case": "CSM3", "end_time": 6.0}})
+    assert answer.status_code == 201

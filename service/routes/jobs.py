@@ -34,7 +34,7 @@ def submit_job(body: JobRequest, store: StoreDep, settings: SettingsDep,
 
     A retry with the same ``Idempotency-Key`` gets the first answer.
     """
-    job_id = store.create_job(plan_job(body.scene, body.params),
+    job_id = store.create_job(plan_job(body.scene, body.params, settings.max_steps),
                               max_queued=settings.max_queued_jobs,
                               idempotency=idempotency(idempotency_key, "POST /jobs", body))
     return {"id": job_id, "state": "queued"}

@@ -42,7 +42,8 @@ def submit_sweep(body: SweepRequest, store: StoreDep, settings: SettingsDep,
     Every job is validated first; any bad value answers 422 and nothing is
     queued.  A retry with the same ``Idempotency-Key`` gets the first answer.
     """
-    jobs = plan_sweep(body.scene, body.base, body.vary, settings.max_sweep_jobs)
+    jobs = plan_sweep(body.scene, body.base, body.vary, settings.max_sweep_jobs,
+                      settings.max_steps)
     sweep_id, job_ids = store.create_sweep(
         body.scene, body.base, body.vary, jobs, max_queued=settings.max_queued_jobs,
         idempotency=idempotency(idempotency_key, "POST /sweeps", body))
