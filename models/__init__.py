@@ -43,10 +43,6 @@ def scenes() -> dict[str, Scene]:
 
 def get_scene(name: str) -> Scene:
     """The scene called ``name``; InputError listing the known ones otherwise."""
-    from workbench.errors import InputError
+    from workbench.scene import lookup
 
-    scenes = __getattr__("SCENES")
-    try:
-        return scenes[name]
-    except KeyError:
-        raise InputError("scene", name, "one of " + ", ".join(sorted(scenes))) from None
+    return lookup(__getattr__("SCENES"), name)

@@ -91,6 +91,7 @@ PROVIDERS_VARIABLE = "FSI_WORKBENCH_SCENES"
 
 
 def _providers() -> list[metadata.EntryPoint]:
+    """The providers; those :data:`PROVIDERS_VARIABLE` names carry it as their group."""
     found = list(metadata.entry_points(group=ENTRY_POINT_GROUP))
     found = found or [metadata.EntryPoint(name="models", value=DEFAULT_PROVIDER,
                                           group=ENTRY_POINT_GROUP)]
@@ -100,7 +101,7 @@ def _providers() -> list[metadata.EntryPoint]:
             raise InputError(PROVIDERS_VARIABLE, item, "module:callable, e.g. "
                              "'my_scenes:scenes' (comma-separated for several)")
         found.append(metadata.EntryPoint(name=module, value=item.strip(),
-                                         group=ENTRY_POINT_GROUP))
+                                         group=PROVIDERS_VARIABLE))
     return found
 
 
@@ -109,7 +110,9 @@ def scenes() -> dict[str, Scene]:
 
     The core imports no scenes: they are plugins, found through the entry points of
     :data:`ENTRY_POINT_GROUP` (:data:`DEFAULT_PROVIDER` when none is installed) and
-    the providers :data:`PROVIDERS_VARIABLE` names, and loaded on the first call.  Raises ValueError when two providers name one scene.
+    the providers :data:`PROVIDERS_VARIABLE` names, and loaded on the first call.
+    Raises InputError naming the variable or group of a provider that cannot be
+    imported, ValueError when two providers name one scene.
     """
     global _registry
     if _registry is None:
@@ -118,7 +121,7 @@ def scenes() -> dict[str, Scene]:
             try:
                 provider = ep.load()
             except (ImportError, AttributeError) as err:
-                raise InputError(PROVIDERS_VARIABLE, ep.value, f"an importable "
+                raise InputError(ep.group, ep.value, f"an importable "
                                  f"module:callable ({type(err).__name__}: {err})") from err
             for name, scene in provider().items():
                 if name in out:
@@ -128,10 +131,14 @@ def scenes() -> dict[str, Scene]:
     return _registry
 
 
-def get_scene(name: str) -> Scene:
-    """The scene called ``name``; InputError listing the known ones otherwise."""
-    known = scenes()
+def lookup(known: Mapping[str, Scene], name: str) -> Scene:
+    """The scene called ``name`` among ``known``; InputError listing them otherwise."""
     try:
         return known[name]
     except KeyError:
         raise InputError("scene", name, "one of " + ", ".join(sorted(known))) from None
+
+
+def get_scene(name: str) -> Scene:
+    """The scene called ``name``; InputError listing the known ones otherwise."""
+    return lookup(scenes(), name)
