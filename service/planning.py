@@ -83,7 +83,7 @@ def find_scene(name: str):
 
 
 def _job(scene, values: Mapping[str, Any], varied: Sequence[str], where,
-         max_steps: float | None = None) -> JobSpec:
+         max_steps: float | None = None, steps_loc: Sequence[str] = ("params",)) -> JobSpec:
     from workbench.errors import InputError
 
     try:
@@ -91,8 +91,7 @@ def _job(scene, values: Mapping[str, Any], varied: Sequence[str], where,
     except InputError as err:
         raise RequestError(where(err.param), str(err), err.param, err.value, err.allowed) from None
     if max_steps is not None:
-        # a single job's parameters, or the sweep's combination that makes it too long
-        _check_steps(cfg, max_steps, ["params"] if where(None)[0] == "params" else ["vary"])
+        _check_steps(cfg, max_steps, list(steps_loc))
     params = scene.params_of(cfg)
     return JobSpec(scene=scene.name, params=params, varied={k: params[k] for k in varied},
                    headline=list(scene.headline(cfg)))
@@ -181,5 +180,6 @@ def plan_sweep(scene_name: str, base: Mapping[str, Any], vary: Mapping[str, Sequ
     for combo in itertools.product(*(range(len(vary[n])) for n in names)):
         values = dict(base)
         values.update({n: vary[n][i] for n, i in zip(names, combo, strict=True)})
-        jobs.append(_job(scene, values, names, where(combo), max_steps))
+        # a job too long: the combination of the varied values makes it so
+        jobs.append(_job(scene, values, names, where(combo), max_steps, ("vary",)))
     return jobs
