@@ -6,9 +6,9 @@
 
 Each variant is ``NAME:NAME=VALUE,NAME=VALUE`` (parameters over the common
 ``--set`` ones; nothing after the colon: the common ones alone).  The
-variants run as separate processes (``python -m workbench run ... --json``)
-with ``--threads`` threads each, ``--parallel`` of them at a time, so two
-variants on two cores share the machine's load alike: their wall times are
+variants run as separate processes (``python -m workbench run ... --out``,
+their ``result.h5`` read back) with ``--threads`` threads each, ``--parallel``
+of them at a time, so two variants on two cores share the machine's load alike: their wall times are
 comparable, their ratio is the figure to quote.  For each variant it prints
 the wall time, Newton iterations, factorisations and failed attempts per
 step, the seconds spent refreshing Jacobians, and the headline quantities
