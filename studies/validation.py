@@ -262,6 +262,10 @@ FISH_CASES = (
          _FISH_QUICK, "3D, 1 Hz, sine drive, the paper's W = 0.0533 mm (Table 1, Eq. 5)"),
     Case("fish_3hz_sine_3d", "robotic_fish", {**_FISH_3D, "frequency": 3.0, "waveform": "sine"},
          {**_FISH_QUICK, "frequency": 3.0}, "3D, 3 Hz, sine drive (Fig. 5, Fig. 14)"),
+    Case("fish_1hz_sine_3d_dt80", "robotic_fish",
+         {**_FISH_3D, "frequency": 1.0, "waveform": "sine", "steps_per_cycle": 80},
+         {**_FISH_QUICK, "steps_per_cycle": 48},
+         "the time-step rung of fish_1hz_sine_3d: 80 steps per cycle"),
     Case("fish_1hz_sine_2d", "robotic_fish",
          {**_FISH_2D_DISPLACEMENT, "frequency": 1.0, "waveform": "sine"}, _FISH_QUICK,
          "2D section, 1 Hz, sine drive, W = 0.5 mm"),
@@ -275,6 +279,13 @@ FISH_CASES = (
     Case("fish_1hz_sine_2d_hu_washizu", "robotic_fish",
          {**_FISH_2D, "frequency": 1.0, "waveform": "sine"}, _FISH_QUICK,
          "2D section, 1 Hz, sine drive, W = 0.5 mm, the Hu-Washizu form (the default)"),
+    Case("fish_1hz_sine_2d_hu_washizu_dt80", "robotic_fish",
+         {**_FISH_2D, "frequency": 1.0, "waveform": "sine", "steps_per_cycle": 80},
+         {**_FISH_QUICK, "steps_per_cycle": 48},
+         "the time-step rung of fish_1hz_sine_2d_hu_washizu: 80 steps per cycle"),
+    Case("fish_1hz_sine_2d_hu_washizu_level1", "robotic_fish",
+         {**_FISH_2D, "frequency": 1.0, "waveform": "sine", "level": 1}, _FISH_QUICK,
+         "the mesh rung of fish_1hz_sine_2d_hu_washizu: every element size halved"),
     Case("fish_1hz_square_2d_hu_washizu", "robotic_fish",
          {**_FISH_2D, "frequency": 1.0, **_SQUARE}, _FISH_QUICK_SQUARE,
          "2D section, 1 Hz, square drive swinging over 5 ms, the Hu-Washizu form (the default)"),
@@ -289,7 +300,8 @@ _WITH_LARGEST = {"last_cycle_change": last_cycle_change(), "largest_tail_m": lar
 FISH_ROWS = (
     Row("tail_1hz_sine_3d", "tail-end amplitude at 1 Hz, sine", "fish_1hz_sine_3d",
         quantity("tail_amplitude"), "mm", 1e3, _TAIL_1HZ, _TAIL_WHERE, _TAIL_COND,
-        "within 20 % of the experiment", within(24.7, 0.2), evidence=_STEADY),
+        "within 20 % of the experiment", within(24.7, 0.2), evidence=_STEADY,
+        rungs=("fish_1hz_sine_3d_dt80",)),
     Row("tail_1hz_square_3d", "tail-end amplitude at 1 Hz, square", "fish_1hz_square_3d",
         quantity("tail_amplitude"), "mm", 1e3, _TAIL_1HZ, _TAIL_WHERE, _TAIL_COND,
         "within 20 % of the experiment", within(24.7, 0.2), evidence=_WITH_LARGEST),
@@ -316,7 +328,8 @@ FISH_ROWS = (
         _TAIL_COND + "; here the 2D section", evidence=_WITH_LARGEST),
     Row("tail_1hz_sine_2d_hu_washizu", "tail-end amplitude at 1 Hz, sine (2D, Hu-Washizu)",
         "fish_1hz_sine_2d_hu_washizu", quantity("tail_amplitude"), "mm", 1e3, _TAIL_1HZ,
-        _TAIL_WHERE, _TAIL_COND + "; here the 2D section", evidence=_STEADY),
+        _TAIL_WHERE, _TAIL_COND + "; here the 2D section", evidence=_STEADY,
+        rungs=("fish_1hz_sine_2d_hu_washizu_dt80", "fish_1hz_sine_2d_hu_washizu_level1")),
     Row("tail_1hz_square_2d_hu_washizu", "tail-end amplitude at 1 Hz, square (2D, Hu-Washizu)",
         "fish_1hz_square_2d_hu_washizu", quantity("tail_amplitude"), "mm", 1e3, _TAIL_1HZ,
         _TAIL_WHERE, _TAIL_COND + "; here the 2D section", evidence=_WITH_LARGEST),
@@ -554,10 +567,14 @@ def measures_of(res, case: Case, params: dict) -> dict[str, float | None]:
     """Every row's measure and evidence on ``case``'s result (SI units)."""
     out = {}
     for row in ROWS[case.scene]:
-        if row.case != case.name:
+        if case.name in row.rungs:  # a rung: the row's own measure on the finer run
+            measures = {row.key: row.measure}
+        elif row.case == case.name:
+            measures = {row.key: row.measure,
+                        **{f"{row.key}.{k}": f for k, f in row.evidence.items()}}
+        else:
             continue
-        for key, fn in {row.key: row.measure,
-                        **{f"{row.key}.{k}": f for k, f in row.evidence.items()}}.items():
+        for key, fn in measures.items():
             try:
                 out[key] = _finite(fn(res, params))
             except (KeyError, ValueError, IndexError, TypeError):
@@ -626,13 +643,20 @@ def refresh_measures(case: Case, entry: dict, h5: Path) -> dict:
 
 
 # ------------------------------------------------------------------ reporting
-def row_report(row: Row, entry: dict | None) -> dict:
-    """A row with the project's value, its difference from the paper and the verdict."""
+def row_report(row: Row, entry: dict | None, rungs: dict[str, dict] | None = None) -> dict:
+    """A row with the project's value, its difference from the paper and the verdict;
+    ``rungs`` maps the row's rung cases to their stored entries (absent: not run), each
+    reported with its value of the row's measure and its change against the row's value."""
     out = {"key": row.key, "label": row.label, "case": row.case, "unit": row.unit,
            "paper": row.paper, "where": row.where, "conditions": row.conditions,
            "goal": row.goal_text or None, "value": None, "difference": None, "meets_goal": None,
-           "evidence": {}, "status": entry["status"] if entry else "not run",
+           "evidence": {}, "rungs": {}, "status": entry["status"] if entry else "not run",
            "finding": FINDINGS.get(row.key)}
+    for name in row.rungs:
+        rung = (rungs or {}).get(name)
+        v = rung.get("measures", {}).get(row.key) if rung else None
+        out["rungs"][name] = {"status": rung["status"] if rung else "not run",
+                              "value": None if v is None else v * row.scale, "change": None}
     if not entry:
         return out
     m = entry.get("measures", {})
@@ -646,6 +670,9 @@ def row_report(row: Row, entry: dict | None) -> dict:
         if row.goal is not None:
             out["meets_goal"] = bool(row.goal(v))
     out["evidence"] = {k: m.get(f"{row.key}.{k}") for k in row.evidence}
+    for rung in out["rungs"].values():
+        if rung["value"] is not None and out["value"]:
+            rung["change"] = (rung["value"] - out["value"]) / abs(out["value"])
     out["wall_time_s"], out["ndof"] = entry.get("wall_time_s"), entry.get("ndof")
     return out
 
@@ -660,6 +687,14 @@ def _num(v, unit: str = "") -> str:
 
 def _paper_cell(row: Row) -> str:
     return "; ".join(f"{k} {_num(v, row.unit)}" for k, v in row.paper.items()) or "-"
+
+
+def _rung_cell(name: str, rung: dict, unit: str) -> str:
+    """A rung in the evidence column: its value and its change against the row's."""
+    if rung["value"] is None:
+        return f"rung `{name}` {rung['status']}"
+    change = f" ({100 * rung['change']:+.2f} %)" if rung["change"] is not None else ""
+    return f"rung `{name}` {_num(rung['value'], unit)}{change}"
 
 
 def markdown(reports: dict[str, dict], quick: bool) -> str:
@@ -688,7 +723,8 @@ def markdown(reports: dict[str, dict], quick: bool) -> str:
             verdict = ("-" if r["goal"] is None else
                        f"{r['goal']}: " + {True: "met", False: "**not met**",
                                            None: "open"}[r["meets_goal"]])
-            ev = ", ".join(f"{k} {_num(v)}" for k, v in r["evidence"].items()) or "-"
+            ev = ", ".join([f"{k} {_num(v)}" for k, v in r["evidence"].items()]
+                           + [_rung_cell(n, g, r["unit"]) for n, g in r["rungs"].items()]) or "-"
             lines.append(f"| {r['label']} | {_paper_cell(row)} ({r['where']}) | "
                          f"{r['conditions']} | {value} | {diff} | {verdict} | {ev} | "
                          f"`{r['case']}` | {r.get('finding') or '-'} |")
@@ -711,8 +747,8 @@ def markdown(reports: dict[str, dict], quick: bool) -> str:
 def scene_report(scene: str, store: dict) -> dict:
     cases = {c.name: store.get("cases", {}).get(c.name, {"status": "not run"})
              for c in CASES.values() if c.scene == scene}
-    rows = [row_report(r, cases.get(r.case) if cases.get(r.case, {}).get("sets") is not None
-                       else None) for r in ROWS[scene]]
+    ran = {n: e for n, e in cases.items() if e.get("sets") is not None}
+    rows = [row_report(r, ran.get(r.case), ran) for r in ROWS[scene]]
     return {"paper": PAPERS[scene], "cases": cases, "rows": rows}
 
 

@@ -19,8 +19,9 @@ def test_every_row_names_a_case_of_its_scene_and_every_case_has_a_row():
     for scene, rows in v.ROWS.items():
         for row in rows:
             assert v.CASES[row.case].scene == scene, row.key
+            assert all(v.CASES[n].scene == scene for n in row.rungs), row.key
             assert row.where and row.conditions
-        named = {r.case for r in rows}
+        named = {r.case for r in rows} | {n for r in rows for n in r.rungs}
         assert {c.name for c in v.CASES.values() if c.scene == scene} <= named
 
 
@@ -57,6 +58,24 @@ def test_row_report_difference_and_goal():
     rep = v.row_report(row, {"status": "succeeded", "measures": {row.key: 0.027}})
     assert rep["meets_goal"] is True
     assert v.row_report(row, None)["status"] == "not run"
+
+
+def test_a_rung_reports_the_rows_measure_and_its_change():
+    row = next(r for r in v.FISH_ROWS if r.key == "tail_1hz_sine_2d_hu_washizu")
+    dt, mesh = row.rungs
+    rep = v.row_report(row, {"status": "succeeded", "measures": {row.key: 0.030}},
+                       {dt: {"status": "succeeded", "measures": {row.key: 0.0303}}})
+    assert rep["rungs"][dt]["value"] == pytest.approx(30.3)
+    assert rep["rungs"][dt]["change"] == pytest.approx(0.01)
+    assert rep["rungs"][mesh] == {"status": "not run", "value": None, "change": None}
+    md_cell = v._rung_cell(dt, rep["rungs"][dt], "mm")
+    assert "30.3 mm" in md_cell and "+1.00 %" in md_cell
+    # the rung's run measures the row's quantity although the row names another case
+    t = np.linspace(0.0, 3.0, 601)
+    res = Result(scene="robotic_fish", params={"frequency": 1.0},
+                 series={"time": t, "tail_z": 0.02 * np.sin(2 * np.pi * t)},
+                 quantities={"tail_amplitude": 0.02})
+    assert v.measures_of(res, v.CASES[dt], {})[row.key] == pytest.approx(0.02)
 
 
 def test_bad_arguments_exit_2_naming_them(capsys):
