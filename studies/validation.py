@@ -286,6 +286,11 @@ FISH_CASES = (
     Case("fish_1hz_sine_2d_hu_washizu_level1", "robotic_fish",
          {**_FISH_2D, "frequency": 1.0, "waveform": "sine", "level": 1}, _FISH_QUICK,
          "the mesh rung of fish_1hz_sine_2d_hu_washizu: every element size halved"),
+    Case("fish_1hz_sine_2d_low_field", "robotic_fish",
+         {**_FISH_2D, "frequency": 1.0, "waveform": "sine", "field_regime": "low"},
+         _FISH_QUICK, "2D section, 1 Hz, sine drive, Table 1's low-field piezo "
+         "coefficients (the paper lists a low- and a high-field pair and does not say which "
+         "it drove with; the default is the high-field pair)"),
     Case("fish_1hz_square_2d_hu_washizu", "robotic_fish",
          {**_FISH_2D, "frequency": 1.0, **_SQUARE}, _FISH_QUICK_SQUARE,
          "2D section, 1 Hz, square drive swinging over 5 ms, the Hu-Washizu form (the default)"),
@@ -330,6 +335,10 @@ FISH_ROWS = (
         "fish_1hz_sine_2d_hu_washizu", quantity("tail_amplitude"), "mm", 1e3, _TAIL_1HZ,
         _TAIL_WHERE, _TAIL_COND + "; here the 2D section", evidence=_STEADY,
         rungs=("fish_1hz_sine_2d_hu_washizu_dt80", "fish_1hz_sine_2d_hu_washizu_level1")),
+    Row("tail_1hz_sine_2d_low_field", "tail-end amplitude at 1 Hz, sine (2D, low-field "
+        "coefficients)", "fish_1hz_sine_2d_low_field", quantity("tail_amplitude"), "mm", 1e3,
+        _TAIL_1HZ, _TAIL_WHERE, _TAIL_COND + "; here the 2D section, d33 / d31 = 400 / -170 "
+        "pm/V", evidence=_STEADY),
     Row("tail_1hz_square_2d_hu_washizu", "tail-end amplitude at 1 Hz, square (2D, Hu-Washizu)",
         "fish_1hz_square_2d_hu_washizu", quantity("tail_amplitude"), "mm", 1e3, _TAIL_1HZ,
         _TAIL_WHERE, _TAIL_COND + "; here the 2D section", evidence=_WITH_LARGEST),
