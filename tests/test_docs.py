@@ -141,10 +141,10 @@ def test_readme_scene_numbers_are_the_validation_studys():
     by ``python -m studies.validation``): a new run that moves them fails here until the
     README says so."""
     text = README.read_text()
-    fish = re.search(r"tail at 1 Hz \+(\d+) % against the experiment", text)
-    assert fish, "the fish's row names its 1 Hz tail distance"
+    fish = re.search(r"tail at 1 Hz \+(\d+) % against the experiment, in 3D", text)
+    assert fish, "the fish's row names its 1 Hz tail distance in 3D"
     assert int(fish[1]) == round(100 * _validation_row("robotic_fish",
-                                                       "tail_1hz_sine_2d")["difference"])
+                                                       "tail_1hz_sine_3d")["difference"])
     eel = re.search(r"body wave ([\d.]+) body lengths against ([\d.]+)", text)
     assert eel, "the eel's row names its body wave"
     row = _validation_row("soft_eel", "wavelength_fluid_imposed")
