@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import pytest
 from netgen.occ import OCCGeometry, Rectangle, X
 from ngsolve import Mesh
@@ -345,6 +347,10 @@ def test_error_control_converges_with_the_tolerance_and_records_on_the_grid():
     assert errors[0] > errors[1] > errors[2]
     assert errors[2] < 5e-3
     assert work[0] < work[1] < work[2]  # the tighter tolerance takes shorter steps
+    # per-step control of a second-order scheme: the global error falls as tol^(2/3)
+    # (measured 0.63 over the two decades, 0.47 and 0.78 over each)
+    rate = math.log10(errors[0] / errors[2]) / 2
+    assert 0.55 < rate < 0.8, rate
     # the same run without the tolerance: 0.04 s steps throughout, ten times the error
     fixed = abs(tip(TimeLoop(dt=0.04, t_end=0.4), _smooth_beam()) - ref) / abs(ref)
     assert fixed > 10 * errors[2]
@@ -362,3 +368,71 @@ def test_a_step_started_from_the_last_level_ends_where_the_extrapolated_one_does
     assert iterations[1] != iterations[0]  # another start: another iteration path
     with pytest.raises(InputError):
         NewtonSettings(start="midway")
+
+
+def _lengths(loop, problem):
+    """Run ``loop``; the (start, length) of every accepted step."""
+    ends = [problem.time.Get()]
+    loop.run(problem, lambda s, t: ends.append(t), check=lambda s, t: ends.append(t))
+    return [(a, b - a) for a, b in zip(ends, ends[1:])]
+
+
+def test_the_controller_meets_the_grid_and_the_events_exactly():
+    # an event inside a recording interval, off every power-of-two subdivision of it
+    events = (0.0137, 0.05)
+    steps = _lengths(TimeLoop(dt=0.02, t_end=0.08, scheme="implicit_euler",
+                              tolerance=1e-3, events=events), _beam(25))
+    ends = [a + h for a, h in steps]
+    for must in events + (0.02, 0.04, 0.06, 0.08):
+        assert min(abs(e - must) for e in ends) < 1e-14, must
+    assert max(h for _, h in steps) <= 0.02 * (1 + 1e-12)
+    assert len({round(h, 12) for _, h in steps}) > 2  # the length varied
+
+
+def test_the_controller_rejects_and_grows_again():
+    # from rest under a rising load the first (unestimated) step, dt / 16, is far too
+    # long for the relative tolerance: the next ones are rejected and cut; as the motion
+    # grows, the same error is a smaller part of it and the step grows back
+    loop = TimeLoop(dt=0.05, t_end=0.3, scheme="implicit_euler", tolerance=3e-3)
+    steps = _lengths(loop, _beam(25))
+    lengths = [h for _, h in steps]
+    assert loop.log.rejected_steps >= 1 and loop.log.tolerance_exceeded == 0
+    assert min(lengths) < lengths[0] / 4  # cut
+    assert min(lengths[-5:]) > 10 * min(lengths)  # and grown again
+    assert loop.log.accepted_steps == len(steps)
+    assert steps[-1][0] + steps[-1][1] == pytest.approx(0.3, abs=1e-14)
+
+
+def test_a_controlled_run_resumed_inside_a_step_goes_on_with_its_controller():
+    from workbench.checkpoint import problem_state, restore_problem_state
+
+    def loop(**kw):
+        return TimeLoop(dt=0.1, t_end=0.3, scheme="implicit_euler", tolerance=1e-3, **kw)
+
+    whole = _beam(25)
+    loop().run(whole, lambda s, t: None)
+    saved = {}
+
+    def stop(step, t):
+        if step == 2:
+            saved.update(problem=problem_state(first), loop=cut.controller_state(), t=t)
+            raise KeyboardInterrupt
+
+    first = _beam(25)
+    cut = loop(on_substep=stop)
+    with pytest.raises(KeyboardInterrupt):
+        cut.run(first, lambda s, t: None)
+    assert 0.1 < saved["t"] < 0.2 and saved["loop"]["position"] == saved["t"]
+    assert 0 < saved["loop"]["length"] <= 0.1
+    resumed = _beam(25)
+    restore_problem_state(resumed, saved["problem"])
+    again = loop()
+    again.set_controller_state(saved["loop"])
+    rows = []
+    again.run(resumed, lambda s, t: rows.append((s, t)), first_step=2)
+    assert [s for s, _ in rows] == [2, 3]
+    assert [t for _, t in rows] == pytest.approx([0.2, 0.3], abs=1e-12)
+    tip = whole.mesh(1.0, 0.05)
+    uy, uy_resumed = whole.component("d")(tip)[1], resumed.component("d")(tip)[1]
+    assert uy < -0.01
+    assert abs(uy_resumed - uy) < 1e-2 * abs(uy)  # its own steps, within the tolerance's error

@@ -516,16 +516,21 @@ class MonolithicProblem:
         extrapolated start), or None (relative to the start)."""
         return self._step_reference
 
-    def begin_step(self, t_new: float, dt: float, theta: float, extrapolate: bool = True) -> None:
+    def begin_step(self, t_new: float, dt: float, theta: float, extrapolate: bool = True,
+                   varied: bool = False) -> None:
         """Shift the time levels: old <- current, set time, data and old-level terms.
 
         With ``extrapolate`` the Newton start is the linear extrapolation
         ``2 x_n - x_{n-1}`` of the last two levels (after the first step with
-        an unchanged time step), which saves Newton iterations.
+        an unchanged time step), which saves Newton iterations.  ``varied``: a
+        step whose length the step control chose (``TimeLoop.tolerance``) counts
+        as a later step even where its length changed: its start is the
+        extrapolation ``x_n + r (x_n - x_{n-1})`` with the ratio r of the step
+        lengths, and the step tolerance applies.
         """
         dt_previous = self.dt.Get()
-        same_dt = dt == dt_previous and theta == self.theta.Get()
-        if not same_dt:
+        same_dt = varied or (dt == dt_previous and theta == self.theta.Get())
+        if dt != dt_previous or theta != self.theta.Get():
             self.newton.invalidate()
         self.time_old.Set(self.time.Get())
         self.time.Set(t_new)

@@ -27,7 +27,7 @@ from .parallel import threads
 from .params import as_dict
 from .quantities import PointEvaluator, periodic_statistics
 from .result import Result
-from .timestepping import SolveLog, TimeLoop, solve_steady
+from .timestepping import ERROR_FIELDS, SolveLog, TimeLoop, solve_steady
 
 
 def versions() -> dict[str, str]:
@@ -218,7 +218,8 @@ class SceneRun:
     ``reference``: published values of the quantities; ``context``:
     :class:`RunContext` (checkpoints).  ``config`` provides ``steady`` and,
     unsteady, ``time_step``, ``t_end``, ``time_scheme``, ``theta_shift``
-    (``max_halvings``, ``time_tolerance``, ``vtk``, ``vtk_every`` optional).
+    (``max_halvings``, ``time_tolerance``, ``time_events``, ``time_error_fields``,
+    ``vtk``, ``vtk_every`` optional).
     """
 
     initial: Callable[[SolveLog], None] | None = None
@@ -283,7 +284,9 @@ class SceneRun:
         loop = TimeLoop(dt=c.time_step, t_end=c.t_end, scheme=c.time_scheme,
                         shift=c.theta_shift, log=self.log,
                         max_halvings=getattr(c, "max_halvings", 0),
-                        tolerance=getattr(c, "time_tolerance", 0.0))
+                        tolerance=getattr(c, "time_tolerance", 0.0),
+                        events=tuple(getattr(c, "time_events", ())),
+                        error_fields=tuple(getattr(c, "time_error_fields", ERROR_FIELDS)))
         first_step = 1
         if ck is not None and ck.resume is not None:
             first_step, meta["resumed"] = ck.restore(loop)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -45,6 +46,7 @@ class SolveLog:
     rejected_steps: int = 0  # converged (sub-)steps whose error estimate exceeded the tolerance
     tolerance_exceeded: int = 0  # accepted at the shortest sub-step with the estimate above it
     error_estimate_max: float = 0.0  # largest local error estimate of an accepted (sub-)step
+    accepted_steps: int = 0  # (sub-)steps of any length that were kept (the time loop's)
 
     def add(self, stats) -> None:
         self.newton_iterations += stats.iterations
@@ -68,7 +70,12 @@ class SolveLog:
                 "failed_iterations": self.failed_iterations, "remeshes": self.remeshes,
                 "rejected_steps": self.rejected_steps,
                 "tolerance_exceeded": self.tolerance_exceeded,
-                "error_estimate_max": self.error_estimate_max}
+                "error_estimate_max": self.error_estimate_max,
+                "accepted_steps": self.accepted_steps,
+                "newton_iterations_per_accepted_step":
+                    self.newton_iterations / max(self.accepted_steps, 1),
+                "factorizations_per_accepted_step":
+                    self.factorizations / max(self.accepted_steps, 1)}
 
 
 #: Newton iterations within which a load increment counts as easy (``solve_steady(grow=True)``).
@@ -134,6 +141,15 @@ def solve_steady(problem, log: SolveLog, max_splits: int = 4, grow: bool = False
     log.det_F_min = problem.check_mesh(0.0, 0)
 
 
+#: Error constants C of the estimate C |x - x_pred| at constant steps: implicit Euler's
+#: local error x'' h^2 / 2 against the linear extrapolation's x'' h^2 gives 1/3, the
+#: trapezoidal rule's x''' h^3 / 12 against the quadratic extrapolation's x''' h^3 1/13.
+ERROR_CONSTANT = {1: 1.0 / 3.0, 2: 1.0 / 13.0}
+#: Fields the local error is measured on (by default).
+ERROR_FIELDS = ("v", "d")
+
+
+
 @dataclass
 class TimeLoop:
     """Fixed-step theta-scheme integration from the current state to ``t_end``.
@@ -157,15 +173,26 @@ class TimeLoop:
         only; ``log.substeps`` counts the sub-steps shorter than dt,
         ``log.failed_steps`` the attempts that diverged.
     tolerance:
-        Local error control (0: off).  A (sub-)step whose estimated local
-        error of velocity and displacement (:func:`local_error`) exceeds
-        ``tolerance`` is taken again at half its length (down to
-        dt / 2**max_halvings, where it is accepted and counted in
-        ``log.tolerance_exceeded``); the sub-step doubles again after
-        :data:`GROW_AFTER` steps in a row below
-        ``tolerance`` / 2**(p+1) / :data:`GROW_SAFETY` (p the scheme's
-        order).  ``dt`` is the longest step and the recording interval.
-        The reasoning and measurements: docs/model-notes.md.
+        Local error control (0: off, the fixed step ``dt``).  Steps of any
+        length h <= dt, chosen by Gustafsson's controller (:meth:`_factor`) on
+        the estimated local error of velocity and displacement
+        (:func:`local_error`): a step whose estimate exceeds ``tolerance`` is
+        rejected and taken again shorter, down to dt / 2**max(max_halvings,
+        :data:`CONTROL_LEVELS`), where it is accepted and counted in
+        ``log.tolerance_exceeded``; a step whose Newton solve diverges is
+        taken again at half its length.  Every step ends on the grid of ``dt``
+        (the recording interval) and on every time of ``events`` inside it:
+        the distance to the next of these is cut into equal steps no longer
+        than the controller's.  The reasoning and measurements:
+        docs/time-stepping.md.
+    events:
+        Times the steps must meet exactly (the drive's switches, a ramp's end)
+        besides the grid of ``dt``; used with ``tolerance`` (fixed steps are
+        the scene's to put on them).
+    error_fields:
+        The fields the local error is measured on (:data:`ERROR_FIELDS`: the
+        velocity and the displacement; a scene may leave out a field whose
+        error its quantities do not depend on, docs/time-stepping.md).
     """
 
     dt: float
@@ -190,10 +217,19 @@ class TimeLoop:
     _start: float = field(default=0.0, init=False, repr=False)
     _done: int = field(default=0, init=False, repr=False)
     # error control: accepted states (time, vector) before the current one, the largest
-    # norms of the fields so far, accepted sub-steps in a row with a small estimate
+    # norms of the fields so far
     _history: list = field(default_factory=list, init=False, repr=False)
     _scale: dict = field(default_factory=dict, init=False, repr=False)
-    _small: int = field(default=0, init=False, repr=False)
+    events: tuple[float, ...] = ()
+    error_fields: tuple[str, ...] = ERROR_FIELDS
+    # the controller (tolerance > 0): the next step's length, the last accepted step's
+    # estimate and length, whether the last attempt was rejected, the time reached inside
+    # the step
+    _length: float = field(default=0.0, init=False, repr=False)
+    _error_last: float | None = field(default=None, init=False, repr=False)
+    _length_last: float = field(default=0.0, init=False, repr=False)
+    _rejected: bool = field(default=False, init=False, repr=False)
+    _position: float = field(default=0.0, init=False, repr=False)
 
     def n_steps(self, t_start: float = 0.0) -> int:
         """Steps from ``t_start`` to ``t_end`` (at least one)."""
@@ -211,7 +247,10 @@ class TimeLoop:
         step being taken), for a checkpoint."""
         return {"level": self._level, "streak": self._streak, "grow_after": self._grow_after,
                 "grown": self._grown, "step_start": self._start, "done": self._done,
-                "max_halvings": self.max_halvings}
+                "max_halvings": self.max_halvings, "length": self._length,
+                "error_last": self._error_last, "length_last": self._length_last,
+                "rejected": self._rejected,
+                "position": self._position}
 
     def set_controller_state(self, state: dict) -> None:
         """Take the step control's state from :meth:`controller_state` (a resumed run)."""
@@ -220,6 +259,12 @@ class TimeLoop:
         self._start, self._done = float(state.get("step_start", 0.0)), int(state.get("done", 0))
         if self._done and int(state["max_halvings"]) != self.max_halvings:
             raise ValueError("a position inside a step needs the same max_halvings")
+        self._length = float(state.get("length", 0.0))
+        last = state.get("error_last")
+        self._error_last = None if last is None else float(last)
+        self._length_last = float(state.get("length_last", 0.0))
+        self._rejected = bool(state.get("rejected", False))
+        self._position = float(state.get("position", 0.0))
 
     def run(self, problem, after_step: Callable[[int, float], None],
             progress: Callable[[float, float], None] | None = None,
@@ -246,19 +291,21 @@ class TimeLoop:
         """
         t = problem.time.Get()
         recent: list[tuple[float, tuple[float, ...]]] = []  # det F min of the last steps
-        self._history, self._small = [], 0  # a resumed run extrapolates from its own steps
+        self._history = []  # a resumed run extrapolates from its own steps
         if first_step == 1:
             self._level, self._streak, self._grow_after, self._grown = 0, 0, GROW_AFTER, False
-            self._done = 0
-            if self.tolerance > 0:  # no estimate before there is a history: start short
-                self._level = self.max_halvings
-        elif self._done:  # resumed inside a step
+            self._done, self._position = 0, 0.0
+            # no estimate before there is a history: the first steps short
+            self._length, self._error_last = self.dt * 2.0**-START_LEVELS, None
+            self._length_last, self._rejected = 0.0, False
+        elif self._done or self._position:  # resumed inside a step
             t = self._start
         n = self.last_step(t, first_step)
+        advance = self._advance_controlled if self.tolerance > 0 else self._advance
         for step in range(first_step, n + 1):
             t_new = t + self.dt
             try:
-                self._advance(problem, t, self.dt, step, check)
+                advance(problem, t, self.dt, step, check)
             except NewtonDivergence as err:
                 _note_collapsing_mesh(err, recent)
                 raise
@@ -285,21 +332,16 @@ class TimeLoop:
         return problem
 
     def _advance(self, problem, t: float, dt: float, step: int, check=None) -> None:
-        """One full step from t to t + dt in sub-steps of dt / 2**level (see ``max_halvings``
-        and ``tolerance``)."""
+        """One full step from t to t + dt in sub-steps of dt / 2**level (see
+        ``max_halvings``)."""
         finest = 2**self.max_halvings  # positions in units of the shortest sub-step
         done, self._start = self._done, t  # done > 0: resumed inside the step
-        order = scheme_order(self.scheme)
         while done < finest:
             level = self._level
             size = finest >> level
             saved = problem.save_state() if level < self.max_halvings else None
             h = dt * size / finest
             t0 = t + dt * done / finest
-            start = None
-            if self.tolerance > 0:
-                start = problem.gfu.vec.CreateVector()
-                start.data = problem.gfu.vec
             try:
                 problem.begin_step(t + dt * (done + size) / finest, h,
                                    theta_for(self.scheme, h, self.shift))
@@ -318,26 +360,9 @@ class TimeLoop:
                 problem.restore_state(saved)
                 if self._grown:  # the longer sub-step failed again: wait longer next time
                     self._grow_after = min(2 * self._grow_after, GROW_AFTER_MAX)
-                self._level, self._streak, self._grown, self._small = level + 1, 0, False, 0
+                self._level, self._streak, self._grown = level + 1, 0, False
                 continue
-            if start is not None:
-                est = self._estimate(problem, order, t0, start, t0 + h)
-                if est is not None and est > self.tolerance:
-                    if saved is not None:  # too large: the step again at half its length
-                        self.log.rejected_steps += 1
-                        log.debug("step %d at t = %.6g s: error estimate %.3g > %.3g; "
-                                  "halving the sub-step of %.3g s", step, t0, est,
-                                  self.tolerance, h)
-                        problem.restore_state(saved)
-                        self._level, self._streak, self._small = level + 1, 0, 0
-                        self._grown = False
-                        continue
-                    self.log.tolerance_exceeded += 1
-                self._accept(problem, t0, start)
-                if est is not None:
-                    self.log.error_estimate_max = max(self.log.error_estimate_max, est)
-                small = est is None or est < self.tolerance / (2 ** (order + 1) * GROW_SAFETY)
-                self._small = self._small + 1 if small else 0
+            self.log.accepted_steps += 1
             done += size
             if level > 0:
                 self.log.substeps += 1
@@ -346,13 +371,103 @@ class TimeLoop:
             self._streak += 1
             if self._grown and self._streak >= GROW_AFTER:  # the longer sub-step holds
                 self._grow_after, self._grown = GROW_AFTER, False
-            calm = start is None or self._small >= GROW_AFTER
-            if (level > 0 and self._streak >= self._grow_after and calm
-                    and done % (2 * size) == 0):
-                self._level, self._streak, self._grown, self._small = level - 1, 0, True, 0
+            if level > 0 and self._streak >= self._grow_after and done % (2 * size) == 0:
+                self._level, self._streak, self._grown = level - 1, 0, True
             self._done = done % finest
             if self._done and self.on_substep is not None:
                 self.on_substep(step, t + dt * done / finest)
+
+    def _advance_controlled(self, problem, t: float, dt: float, step: int,
+                            check=None) -> None:
+        """One full step from t to t + dt in steps chosen by the error control (see
+        ``tolerance`` and ``events``)."""
+        self._start, end = t, t + dt
+        close = 1e-9 * dt  # times this close are the same
+        stops = sorted(e for e in self.events if t + close < e < end - close) + [end]
+        shortest = dt * 2.0 ** -max(self.max_halvings, CONTROL_LEVELS)
+        order = scheme_order(self.scheme)
+        t0 = self._position if self._position > t else t  # resumed inside the step
+        while t0 < end - close:
+            stop = next(e for e in stops if e > t0 + close)
+            # the distance to the next stop in equal steps no longer than the controller's
+            n = max(1, math.ceil((stop - t0) / min(self._length, dt) - 1e-6))
+            h = (stop - t0) / n
+            if abs(h - problem.dt.Get()) <= close:  # the last length: keep its Jacobian
+                h = problem.dt.Get()
+            t1 = stop if n == 1 else t0 + h
+            saved = problem.save_state()
+            start = problem.gfu.vec.CreateVector()
+            start.data = problem.gfu.vec
+            floor = h <= shortest * (1 + 1e-9)
+            try:
+                problem.begin_step(t1, h, theta_for(self.scheme, h, self.shift), varied=True)
+                first = step == 1 and t0 == t and not self._history
+                self.log.add(problem.solve_current(step if first else max(step, 2),
+                                                   restart=floor))
+            except NewtonDivergence as err:
+                if floor:
+                    raise
+                self.log.add_failed(err)
+                log.info("step %d at t = %.6g s: Newton failed on a step of %.3g s; halving "
+                         "it (%s)", step, t0, h, err)
+                problem.restore_state(saved)
+                self._length, self._rejected = 0.5 * h, True
+                continue
+            est = self._estimate(problem, order, t0, start, t1)
+            if est is not None and est > self.tolerance:
+                if not floor:  # too large: the step again, shorter
+                    self.log.rejected_steps += 1
+                    log.debug("step %d at t = %.6g s: error estimate %.3g > %.3g on a step "
+                              "of %.3g s", step, t0, est, self.tolerance, h)
+                    problem.restore_state(saved)
+                    self._length = max(h * self._factor(h, est, True), shortest)
+                    self._rejected = True
+                    continue
+                self.log.tolerance_exceeded += 1
+            self._accept(problem, t0, start)
+            self.log.accepted_steps += 1
+            if est is not None:
+                self.log.error_estimate_max = max(self.log.error_estimate_max, est)
+                self._length = self._next_length(h, est)
+                self._error_last, self._length_last = est, h
+            self._rejected = False
+            t0 = t1
+            if h < dt * (1 - 1e-9):
+                self.log.substeps += 1
+            if t0 < end - close:
+                if check is not None:
+                    check(step, t0)
+                self._position = t0
+                if self.on_substep is not None:
+                    self.on_substep(step, t0)
+        self._position = 0.0
+
+    def _factor(self, h: float, est: float, rejected: bool) -> float:
+        """The step ratio after a step of length ``h`` with the estimate ``est``:
+        SAFETY (tol / est)^(1/k) (k = p + 1, the estimate is O(h^k)), and after an
+        accepted step that followed another the smaller of that and Gustafsson's
+        predictive ratio, which also extrapolates the change of the estimate from the
+        last accepted step (h / h_last) (est_last / est)^(1/k); clipped to
+        [:data:`SHRINK_MAX`, :data:`GROW_MAX`], at most 1 after a rejection."""
+        k = scheme_order(self.scheme) + 1
+        e = max(est, 1e-12 * self.tolerance)
+        fac = SAFETY * (self.tolerance / e) ** (1.0 / k)
+        if not rejected and self._error_last is not None and self._length_last > 0:
+            fac = min(fac, fac * (h / self._length_last)
+                      * (self._error_last / e) ** (1.0 / k))
+        if rejected:
+            fac = min(fac, 1.0)
+        return min(GROW_MAX, max(SHRINK_MAX, fac))
+
+    def _next_length(self, h: float, est: float) -> float:
+        """The controller's next step length after an accepted step of length ``h``: the
+        controller's ratio, kept at 1 inside [1, :data:`KEEP_BELOW`] (a new length is a
+        new Jacobian)."""
+        fac = self._factor(h, est, self._rejected)
+        if 1.0 <= fac <= KEEP_BELOW:
+            fac = 1.0
+        # a step cut short to meet a stop does not shorten the controller's length
+        return max(h * fac, self._length) if fac >= 1.0 else h * fac
 
     def _estimate(self, problem, order: int, t0: float, start, t1: float) -> float | None:
         """The local error estimate of the step from (t0, start) to t1 (None before there
@@ -361,26 +476,18 @@ class TimeLoop:
             return None
         times = [tk for tk, _ in self._history[-order:]] + [t0]
         states = [xk for _, xk in self._history[-order:]] + [start]
-        return local_error(problem, times, states, t1, order, self._scale)
+        return local_error(problem, times, states, t1, order, self._scale, self.error_fields)
 
     def _accept(self, problem, t0: float, start) -> None:
         """Keep the accepted step's start in the history, and the fields' largest norms."""
         self._history = (self._history + [(t0, start)])[-2:]
-        for name, norm in problem.field_norms(problem.gfu.vec, ERROR_FIELDS).items():
+        for name, norm in problem.field_norms(problem.gfu.vec, self.error_fields).items():
             self._scale[name] = max(self._scale.get(name, 0.0), norm)
 
 
 def scheme_order(scheme: str) -> int:
     """Order of accuracy of a time scheme (the shifted Crank-Nicolson scheme counts as 2)."""
     return 1 if scheme == "implicit_euler" else 2
-
-
-#: Error constants C of the estimate C |x - x_pred| at constant steps: implicit Euler's
-#: local error x'' h^2 / 2 against the linear extrapolation's x'' h^2 gives 1/3, the
-#: trapezoidal rule's x''' h^3 / 12 against the quadratic extrapolation's x''' h^3 1/13.
-ERROR_CONSTANT = {1: 1.0 / 3.0, 2: 1.0 / 13.0}
-#: Fields the local error is measured on.
-ERROR_FIELDS = ("v", "d")
 
 
 def extrapolation_weights(times, t_new: float) -> list[float]:
@@ -396,7 +503,7 @@ def extrapolation_weights(times, t_new: float) -> list[float]:
 
 
 def local_error(problem, times, states, t_new: float, order: int,
-                scale: dict[str, float] | None = None) -> float:
+                scale: dict[str, float] | None = None, fields=ERROR_FIELDS) -> float:
     """Estimated local error of the step just solved (``problem.gfu`` at ``t_new``).
 
     The predictor extrapolates the accepted ``states`` at ``times`` (order + 1
@@ -404,15 +511,16 @@ def local_error(problem, times, states, t_new: float, order: int,
     ``ERROR_CONSTANT[order]`` times the difference between the solution and
     the predictor, per field (velocity, displacement) in the Euclidean norm
     of its coefficients relative to the largest norm the field has had in the
-    run (``scale``, or its norm now where larger); the largest over the fields.
+    run (``scale``, or its norm now where larger); the largest over the
+    ``fields``.
     """
     diff = problem.gfu.vec.CreateVector()
     diff.data = problem.gfu.vec
     for w, x in zip(extrapolation_weights(times, t_new), states, strict=True):
         diff.data -= w * x
-    now = problem.field_norms(problem.gfu.vec, ERROR_FIELDS)
+    now = problem.field_norms(problem.gfu.vec, fields)
     out = 0.0
-    for name, norm in problem.field_norms(diff, ERROR_FIELDS).items():
+    for name, norm in problem.field_norms(diff, fields).items():
         ref = max((scale or {}).get(name, 0.0), now[name])
         if ref > 0.0:
             out = max(out, ERROR_CONSTANT[order] * norm / ref)
@@ -423,8 +531,19 @@ def local_error(problem, times, states, t_new: float, order: int,
 GROW_AFTER = 2
 #: The most converged sub-steps asked for after repeated failures of the longer one.
 GROW_AFTER_MAX = 16
-#: Margin below tolerance / 2**(p+1) (the estimate of the doubled step) before it grows.
-GROW_SAFETY = 2.0
+
+# The error control's step-size controller (TimeLoop.tolerance, TimeLoop._factor):
+# Gustafsson's predictive controller, as in Hairer and Wanner's RADAU5
+#: Safety factor of the step ratio.
+SAFETY = 0.9
+#: Limits of the step ratio.
+GROW_MAX, SHRINK_MAX = 2.0, 0.2
+#: Ratios in [1, KEEP_BELOW] keep the step length (and its factorised Jacobian).
+KEEP_BELOW = 1.25
+#: The first step of a controlled run is dt / 2**START_LEVELS (no history to estimate from).
+START_LEVELS = 4
+#: A controlled step is at least dt / 2**max(max_halvings, CONTROL_LEVELS).
+CONTROL_LEVELS = 10
 
 
 #: Steps over which a falling det F of the mesh map is reported with a Newton failure.
