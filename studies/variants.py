@@ -37,7 +37,11 @@ from . import common
 
 #: Solver figures copied from a run's metadata into its row.
 SOLVER_KEYS = ("ndof", "steps", "newton_iterations_per_step", "factorizations_per_step",
-               "failed_steps", "substeps", "refresh_time_s", "wall_time_s", "compile_time_s")
+               "failed_steps", "substeps", "rejected_steps", "tolerance_exceeded",
+               "accepted_steps", "newton_iterations_per_accepted_step",
+               "factorizations_per_accepted_step",
+               "newton_iterations", "factorizations", "refresh_time_s", "wall_time_s",
+               "compile_time_s")
 
 
 def parse_variant(text: str) -> tuple[str, list[str]]:
@@ -96,14 +100,15 @@ def row_of(name: str, sets: list[str], out: dict, first: dict | None) -> dict:
 
 
 def print_rows(rows: list[dict], out=sys.stdout) -> None:
-    head = ("variant", "status", "wall s", "Newton/step", "fact./step", "failed", "refresh s",
-            "compile s", "process s")
+    head = ("variant", "status", "wall s", "steps taken", "Newton/step", "fact./step",
+            "failed", "rejected", "refresh s", "compile s", "process s")
     print("  ".join(f"{h:>12}" for h in head), file=out)
     for r in rows:
-        cells = (r["variant"], r["status"], r.get("wall_time_s"),
-                 r.get("newton_iterations_per_step"), r.get("factorizations_per_step"),
-                 r.get("failed_steps"), r.get("refresh_time_s"), r.get("compile_time_s"),
-                 r.get("process_wall_s"))
+        cells = (r["variant"], r["status"], r.get("wall_time_s"), r.get("accepted_steps"),
+                 r.get("newton_iterations_per_accepted_step"),
+                 r.get("factorizations_per_accepted_step"),
+                 r.get("failed_steps"), r.get("rejected_steps"),
+                 r.get("refresh_time_s"), r.get("compile_time_s"), r.get("process_wall_s"))
         print("  ".join(f"{format_number(c):>12}" for c in cells), file=out)
         for k, v in r["quantities"].items():
             diff = r.get("difference", {}).get(k)
