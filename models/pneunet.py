@@ -169,6 +169,15 @@ class Config:
         return self.ramp_time + self.hold_time
 
     @property
+    def time_events(self) -> tuple[float, ...]:
+        """The drive's events a controlled step meets exactly: the ramp's end."""
+        return (self.ramp_time,)
+
+    #: The local error is the displacement's: the air's and the walls' velocity ring after
+    #: the ramp's onset, which the tip does not depend on (docs/time-stepping.md).
+    time_error_fields = ("d",)
+
+    @property
     def h_solid(self) -> float:
         return self.h or (1 * MM if self.dim == 2 else 2 * MM)
 

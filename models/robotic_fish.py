@@ -102,8 +102,8 @@ class Config:
                                min=0.0, max=50.0)
     steps_per_cycle: int = param(80, "", "time steps per drive cycle "
                                  "(docs/parameters.md)", min=4, max=10000)
-    max_halvings: int = wp.max_halvings_param(0, "times a step whose Newton solve or error check "
-                                              "fails is retried in halves (docs/parameters.md)")
+    max_halvings: int = wp.max_halvings_param(0, "times a fixed step whose Newton solve fails is "
+                                              "retried in halves (docs/parameters.md)")
     time_tolerance: float = wp.time_tolerance_param()
     max_dt: float = param(5e-3, "s", "largest time step (bounds dt at low frequencies)",
                           min=0.0, min_exclusive=True, max=1.0)
@@ -178,6 +178,19 @@ class Config:
     @property
     def t_end(self) -> float:
         return self.cycles / self.frequency
+
+    @property
+    def time_events(self) -> tuple[float, ...]:
+        """The drive's events a controlled step meets exactly: the ramp's end and, for
+        the square wave, its switches (at the sine's zeros; a swing of ``switch_time``
+        starts and ends half of it before and after)."""
+        out = [self.ramp_cycles / self.frequency]
+        if self.waveform == "square":
+            half = 0.5 / self.frequency
+            swing = 0.5 * min(self.switch_time, half)
+            for k in range(1, int(math.floor(self.t_end / half)) + 1):
+                out += [k * half - swing, k * half, k * half + swing]
+        return tuple(sorted({e for e in out if 0.0 < e < self.t_end}))
 
     @property
     def coefficients(self) -> tuple[float, float]:

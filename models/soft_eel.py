@@ -156,6 +156,17 @@ class Config:
         return self.cycles * self.period
 
     @property
+    def time_events(self) -> tuple[float, ...]:
+        """The drive's events a controlled step meets exactly: the ramp's end, the
+        muscles' switches (every sixth of a period, :func:`activation`) and the ends of
+        their rises and falls (``rise_fraction`` of a period after and before them)."""
+        T, r = self.period, self.rise_fraction
+        out = [self.ramp_cycles * T]
+        for m in range(int(math.floor(6 * self.cycles)) + 2):
+            out += [m * T / 6, m * T / 6 + r * T, m * T / 6 - r * T]
+        return tuple(sorted({e for e in out if 0.0 < e < self.t_end}))
+
+    @property
     def nominal_length(self) -> float:
         """The muscle actuator's nominal length L_n = (1 + lambda_n / 2) |AiAi+1| (m)."""
         return (1 + 0.5 * self.nominal_contraction) * self.segment_length

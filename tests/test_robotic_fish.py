@@ -177,6 +177,18 @@ def test_a_square_wave_with_a_switch_time_swings_over_it_smoothly():
         assert (va(mesh(0.5, 0.5)), vb(mesh(0.5, 0.5))) == pytest.approx(rf.voltages(c, t))
 
 
+def test_the_time_events_are_where_the_square_wave_swings():
+    c = make_config(rf.Config, {"waveform": "square", "switch_time": 0.01, "frequency": 1.0,
+                                "ramp_cycles": 1.0, "cycles": 2.0})
+    assert c.time_events == pytest.approx([0.495, 0.5, 0.505, 0.995, 1.0, 1.005, 1.495,
+                                           1.5, 1.505, 1.995])
+    # constant between the swings, changing inside them
+    assert rf.voltages(c, 1.006) == pytest.approx(rf.voltages(c, 1.494))
+    assert rf.voltages(c, 1.4951) != pytest.approx(rf.voltages(c, 1.4949))
+    assert make_config(rf.Config, {"ramp_cycles": 1.0}).time_events == pytest.approx(
+        [1.0 / 3.0])  # a sine: the ramp's end
+
+
 def test_newton_step_reference_reaches_the_newton_settings():
     from workbench.newton import NewtonSettings
 

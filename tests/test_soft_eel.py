@@ -42,6 +42,21 @@ def test_smoothed_activation_matches_its_coefficient_function():
                                                                                0.05)), abs=1e-12)
 
 
+def test_the_time_events_are_where_a_muscle_switches_or_ends_its_rise():
+    c = make_config(se.Config, {"cycles": 1.0, "rise_fraction": 0.05, "ramp_cycles": 0.5})
+    events = np.array(c.time_events)
+    t = np.linspace(0.0, c.t_end, 24001)
+    for i in range(1, se.SEGMENTS + 1):
+        for side in ("L", "R"):
+            a = se.activation(i, side, t, c.frequency, c.rise_fraction)
+            # where the muscle leaves 0 or reaches 1: an event within the grid's spacing
+            flat = (a <= 1e-12) | (a >= 1 - 1e-12)
+            for k in np.flatnonzero(flat[1:] != flat[:-1]):
+                if 2 * (t[1] - t[0]) < t[k] < c.t_end - 2 * (t[1] - t[0]):  # inside the run
+                    assert np.min(np.abs(events - t[k])) < 2 * (t[1] - t[0]), (i, side, t[k])
+    assert 0.5 * c.period in c.time_events
+
+
 def test_bad_input_is_rejected():
     with pytest.raises(InputError):
         make_config(se.Config, {"mode": "towed"})

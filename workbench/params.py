@@ -164,8 +164,8 @@ def solid_form_param(default: str = "displacement") -> Any:
 
 def time_tolerance_param(default: float = 0.0) -> Any:
     """The scenes' ``time_tolerance`` parameter (``TimeLoop.tolerance``)."""
-    return param(default, "", "local error tolerance of a time step, relative (TimeLoop); "
-                 "0: fixed steps", min=0.0, max=0.1)
+    return param(default, "", "local error tolerance of a time step, relative "
+                 "(docs/time-stepping.md); 0: fixed steps", min=0.0, max=0.1)
 
 
 def _base_type(hint) -> type:
