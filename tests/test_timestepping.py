@@ -216,26 +216,35 @@ def test_swapped_solid_rows_give_the_same_motion():
     assert np.max(np.abs(x - x_ref)) < 1e-8 * np.max(np.abs(x_ref))
 
 
-def test_a_run_resumed_inside_a_halved_step_ends_where_the_whole_run_ends():
-    # the beam of the test above halves its first steps; stop it after the first
-    # converged half of step 2, load that state into a fresh problem and go on
-    from workbench.checkpoint import problem_state, restore_problem_state
+def _stop_inside_step_2(loop, problem) -> dict:
+    """Run ``loop`` on ``problem`` and stop it after its first converged sub-step inside
+    step 2: the problem's state, the controller's and the time there."""
+    from workbench.checkpoint import problem_state
 
-    whole = _beam(7)
-    TimeLoop(dt=0.1, t_end=0.4, scheme="implicit_euler", max_halvings=3).run(
-        whole, lambda s, t: None)
     saved = {}
 
     def stop(step, t):
         if step == 2:
-            saved.update(problem=problem_state(first), loop=loop.controller_state(), t=t)
+            saved.update(problem=problem_state(problem), loop=loop.controller_state(), t=t)
             raise KeyboardInterrupt
 
-    first = _beam(7)
-    loop = TimeLoop(dt=0.1, t_end=0.4, scheme="implicit_euler", max_halvings=3,
-                    on_substep=stop)
+    loop.on_substep = stop
     with pytest.raises(KeyboardInterrupt):
-        loop.run(first, lambda s, t: None)
+        loop.run(problem, lambda s, t: None)
+    return saved
+
+
+def test_a_run_resumed_inside_a_halved_step_ends_where_the_whole_run_ends():
+    # the beam of the test above halves its first steps; stop it after the first
+    # converged half of step 2, load that state into a fresh problem and go on
+    from workbench.checkpoint import restore_problem_state
+
+    whole = _beam(7)
+    TimeLoop(dt=0.1, t_end=0.4, scheme="implicit_euler", max_halvings=3).run(
+        whole, lambda s, t: None)
+    first = _beam(7)
+    loop = TimeLoop(dt=0.1, t_end=0.4, scheme="implicit_euler", max_halvings=3)
+    saved = _stop_inside_step_2(loop, first)
     assert 0.1 < saved["t"] < 0.2 and saved["loop"]["done"] > 0
     resumed = _beam(7)
     restore_problem_state(resumed, saved["problem"])
@@ -404,24 +413,14 @@ def test_the_controller_rejects_and_grows_again():
 
 
 def test_a_controlled_run_resumed_inside_a_step_goes_on_with_its_controller():
-    from workbench.checkpoint import problem_state, restore_problem_state
+    from workbench.checkpoint import restore_problem_state
 
     def loop(**kw):
         return TimeLoop(dt=0.1, t_end=0.3, scheme="implicit_euler", tolerance=1e-3, **kw)
 
     whole = _beam(25)
     loop().run(whole, lambda s, t: None)
-    saved = {}
-
-    def stop(step, t):
-        if step == 2:
-            saved.update(problem=problem_state(first), loop=cut.controller_state(), t=t)
-            raise KeyboardInterrupt
-
-    first = _beam(25)
-    cut = loop(on_substep=stop)
-    with pytest.raises(KeyboardInterrupt):
-        cut.run(first, lambda s, t: None)
+    saved = _stop_inside_step_2(loop(), _beam(25))
     assert 0.1 < saved["t"] < 0.2 and saved["loop"]["position"] == saved["t"]
     assert 0 < saved["loop"]["length"] <= 0.1
     resumed = _beam(25)
