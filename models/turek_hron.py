@@ -120,6 +120,7 @@ class Config:
     ramp_time: float = param(2.0, "s", "the inflow of unsteady cases rises as "
                              "(1 - cos(pi t / ramp_time)) / 2 up to ramp_time (0: at once)",
                              min=0.0)
+    time_tolerance: float = wp.time_tolerance_param()
     vtk: bool = wp.vtk_param()
     vtk_every: int = wp.vtk_every_param()
 
@@ -145,6 +146,13 @@ class Config:
     def t_end(self) -> float:
         """The end time in use (``end_time``, or the case default)."""
         return self.end_time or self.data.end_time
+
+    @property
+    def time_events(self) -> tuple[float, ...]:
+        """The drive's events a controlled step meets exactly: the inflow ramp's end."""
+        if self.steady or not 0.0 < self.ramp_time < self.t_end:
+            return ()
+        return (self.ramp_time,)
 
     @property
     def k(self) -> int:

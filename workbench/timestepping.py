@@ -152,47 +152,38 @@ ERROR_FIELDS = ("v", "d")
 
 @dataclass
 class TimeLoop:
-    """Fixed-step theta-scheme integration from the current state to ``t_end``.
+    """Theta-scheme integration from the current state to ``t_end`` (docs/time-stepping.md).
 
     Attributes
     ----------
     dt, t_end:
-        Time step and end time (s); the loop runs from the problem's current
-        time to ``t_end``.
+        Time step (the recording interval) and end time (s); the loop runs from
+        the problem's current time to ``t_end``.
     scheme, shift:
         Time scheme name (:data:`SCHEMES`) and the shift c of the shifted
         Crank-Nicolson scheme.
     max_halvings:
-        Step control after a Newton divergence: the step (or sub-step) is
-        taken again from its start at half its length, down to
-        dt / 2**max_halvings; 0 (the default) raises at once.  The shorter
-        sub-step is kept until :data:`GROW_AFTER` sub-steps in a row have
-        converged at it (more after a longer one failed, up to
-        :data:`GROW_AFTER_MAX`), then doubles where it still ends on the grid
-        of the longer sub-steps.  Quantities are recorded at the full steps
-        only; ``log.substeps`` counts the sub-steps shorter than dt,
-        ``log.failed_steps`` the attempts that diverged.
+        Fixed steps: a step (or sub-step) whose Newton solve diverges is taken
+        again from its start at half its length, down to dt / 2**max_halvings;
+        0 (the default) raises at once.  The shorter sub-step is kept until
+        :data:`GROW_AFTER` sub-steps in a row have converged at it (more after
+        a longer one failed, up to :data:`GROW_AFTER_MAX`), then doubles where
+        it still ends on the grid of the longer ones.  ``log.substeps`` counts
+        the sub-steps shorter than dt, ``log.failed_steps`` the attempts that
+        diverged.
     tolerance:
-        Local error control (0: off, the fixed step ``dt``).  Steps of any
-        length h <= dt, chosen by Gustafsson's controller (:meth:`_factor`) on
-        the estimated local error of velocity and displacement
-        (:func:`local_error`): a step whose estimate exceeds ``tolerance`` is
+        Local error control (0: off, the fixed step ``dt``): steps of any
+        length h <= dt chosen by Gustafsson's controller (:meth:`_factor`) on
+        the estimate of :func:`local_error`; a step above ``tolerance`` is
         rejected and taken again shorter, down to dt / 2**max(max_halvings,
         :data:`CONTROL_LEVELS`), where it is accepted and counted in
-        ``log.tolerance_exceeded``; a step whose Newton solve diverges is
-        taken again at half its length.  Every step ends on the grid of ``dt``
-        (the recording interval) and on every time of ``events`` inside it:
-        the distance to the next of these is cut into equal steps no longer
-        than the controller's.  The reasoning and measurements:
-        docs/time-stepping.md.
+        ``log.tolerance_exceeded``; a Newton failure halves it.  Every step
+        ends on the grid of ``dt`` and on every time of ``events`` inside it.
     events:
-        Times the steps must meet exactly (the drive's switches, a ramp's end)
-        besides the grid of ``dt``; used with ``tolerance`` (fixed steps are
-        the scene's to put on them).
+        Times the controlled steps meet exactly (the drive's switches, a
+        ramp's end) besides the grid of ``dt``.
     error_fields:
-        The fields the local error is measured on (:data:`ERROR_FIELDS`: the
-        velocity and the displacement; a scene may leave out a field whose
-        error its quantities do not depend on, docs/time-stepping.md).
+        The fields the local error is measured on (:data:`ERROR_FIELDS`).
     """
 
     dt: float
