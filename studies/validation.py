@@ -541,10 +541,8 @@ FINDINGS = {
         "earlier: a late breakdown at a switch, not a growing response. Cause not yet found"),
     "tail_1hz_sine_2d_hu_washizu": "the same run in the displacement form gives 29.88 mm "
                                    "(tail_1hz_sine_2d): the form is not the gap",
-    "tail_1hz_sine_3d_paper_W": "the 2D section with this W curls until Newton fails "
-                                "(tail_1hz_sine_2d_paper_W)",
     **dict.fromkeys(
-        ["tail_1hz_sine_2d_paper_W"],
+        ["tail_1hz_sine_3d_paper_W", "tail_1hz_sine_2d_paper_W"],
         "Table 1's W = 0.0533 mm in Eq. 5 gives ten times the data sheet's free strain: the "
         "tail passes the 0.5 mm run's amplitude within the ramp (largest_tail_m) and the "
         "laminate curls until Newton fails; the scene's default W = 0.5 mm is the data "
