@@ -61,6 +61,8 @@ class Config:
                               "self-propelled iteration; positive = head first",
                               min=-0.5, max=0.5)
     frequency: float = param(0.9, "Hz", "activation frequency f = 1/T", min=0.05, max=10.0)
+    segment_lag: float = param(1.0 / 6.0, "", "delay of segment i+1's activation behind segment "
+                               "i's, in periods (docs/parameters.md)", min=0.0, max=1.0)
     rise_fraction: float = param(0.05, "", "fraction of the period a muscle switch is smoothed "
                                  "over; 0: square wave (docs/parameters.md)", min=0.0, max=0.25)
     cycles: float = param(11.0, "", "activation cycles simulated", min=0.1, max=100.0)
@@ -301,17 +303,19 @@ def make_mesh(c: Config):
 
 
 # ------------------------------------------------------------------ actuation
-def activation(segment: int, side: str, t, frequency: float, rise_fraction: float = 0.0):
+def activation(segment: int, side: str, t, frequency: float, rise_fraction: float = 0.0,
+               lag: float = 1.0 / SEGMENTS):
     """Activation in [0, 1] of a muscle at time(s) ``t``: segment 1..6 (head first), side L/R.
 
-    With s = sin(2 pi (f t - (i - 1)/6)) the left muscle is on while s > 0,
+    With s = sin(2 pi (f t - (i - 1) lag)) (``lag`` in periods, the scene's
+    ``segment_lag``, 1/6 by default) the left muscle is on while s > 0,
     the right one while s < 0 (the square wave).  ``rise_fraction`` r > 0
     smooths each switch: the muscle rises over the first r of its half
     period and falls over the last r, as (1 - cos(pi x)) / 2 of
     x = min(1, |s| / sin(2 pi r)).  Sharp switches (r = 0) are off exactly at
     a switching instant, so a time level on it is unambiguous.
     """
-    s = np.sin(2 * np.pi * (frequency * np.asarray(t, dtype=float) - (segment - 1) / SEGMENTS))
+    s = np.sin(2 * np.pi * (frequency * np.asarray(t, dtype=float) - (segment - 1) * lag))
     s = s if side == "L" else -s
     if rise_fraction <= 0:
         return np.where(s > _SWITCH_TOL, 1.0, 0.0)
@@ -322,13 +326,14 @@ def activation(segment: int, side: str, t, frequency: float, rise_fraction: floa
 _SWITCH_TOL = 1e-9
 
 
-def _activation_cf(segment: int, side: str, frequency: float, rise_fraction: float = 0.0):
+def _activation_cf(segment: int, side: str, frequency: float, rise_fraction: float = 0.0,
+                   lag: float = 1.0 / SEGMENTS):
     from ngsolve import IfPos, cos, sin
 
     sign = 1.0 if side == "L" else -1.0
 
     def cf(t):
-        s = sign * sin(2 * math.pi * (frequency * t - (segment - 1) / SEGMENTS))
+        s = sign * sin(2 * math.pi * (frequency * t - (segment - 1) * lag))
         if rise_fraction <= 0:
             return IfPos(s - _SWITCH_TOL, 1.0, 0.0)
         q = s / math.sin(2 * math.pi * rise_fraction)
@@ -354,10 +359,25 @@ def muscles(c: Config, force_per_depth: float):
     out = []
     for i in range(1, SEGMENTS + 1):
         for side in ("L", "R"):
-            act = _activation_cf(i, side, c.frequency, c.rise_fraction)
+            act = _activation_cf(i, side, c.frequency, c.rise_fraction, c.segment_lag)
             out.append(PairForce(attachment(side, i), attachment(side, i + 1),
                                  lambda t, act=act: force_per_depth * ramp(t) * act(t)))
     return out
+
+
+def drive_wavelength(c: Config, samples: int = 1200) -> float:
+    """Wavelength (m) of the excitation itself: the phase at the drive frequency of each
+    segment's activation, left minus right, over one period, fitted linearly along the
+    segments' midpoints (:func:`workbench.modes.travelling_wavelength`, as the body's
+    wave is measured); positive head to tail, infinite for no lag."""
+    from workbench.modes import travelling_wavelength
+
+    t = np.arange(samples) * c.period / samples
+    act = np.array([activation(i, "L", t, c.frequency, c.rise_fraction, c.segment_lag)
+                    - activation(i, "R", t, c.frequency, c.rise_fraction, c.segment_lag)
+                    for i in range(1, SEGMENTS + 1)])
+    return travelling_wavelength(c.segment_length * (np.arange(SEGMENTS) + 0.5), act, t,
+                                 c.frequency)
 
 
 def _materials(c: Config, E: float, F_ref=None) -> dict:
@@ -714,7 +734,7 @@ def run(config: Config, progress=None, out_dir=None, context=None):
         for i in range(1, SEGMENTS + 1):
             for side in ("L", "R"):
                 row[f"act_{side}{i}"] = float(activation(i, side, t, c.frequency,
-                                                             c.rise_fraction))
+                                                             c.rise_fraction, c.segment_lag))
         vy = midline.values(v)[:, 1] if v is not None else np.zeros(len(midline.Y))
         for j, vj in enumerate(vy):
             row[f"vlat_{j:02d}"] = vj

@@ -28,6 +28,17 @@ def test_activation_travels_head_to_tail_with_sides_in_antiphase():
     assert np.allclose(steps, T / 6, atol=2 * T / 2400)  # segment i follows i-1 by T/6
 
 
+def test_the_drive_wavelength_is_the_body_at_the_default_lag_and_half_of_it_at_t_over_3():
+    c = make_config(se.Config, {})
+    assert se.drive_wavelength(c) == pytest.approx(c.body_length, rel=1e-9)  # A1-A7 once
+    c = make_config(se.Config, {"segment_lag": 1 / 3, "rise_fraction": 0.0})
+    assert se.drive_wavelength(c) == pytest.approx(c.body_length / 2, rel=1e-9)
+    t = np.linspace(0, 1 / 0.9, 1201)[:-1]
+    on = [t[np.argmax(np.diff(se.activation(i, "L", t, 0.9, 0.0, 1 / 3)) > 0.5) + 1]
+          for i in (1, 2)]
+    assert (on[1] - on[0]) % (1 / 0.9) == pytest.approx(1 / 0.9 / 3, abs=2e-3)
+
+
 def test_smoothed_activation_matches_its_coefficient_function():
     from netgen.geom2d import unit_square
     from ngsolve import Mesh, Parameter
