@@ -56,7 +56,11 @@ class Case:
     ``sets`` are the scene parameters that differ from its defaults (what
     ``--set`` would say), ``quick`` the overrides on top of them that make
     the coarse version run by ``--quick``; ``about`` says which of the
-    paper's conditions the case stands for.
+    paper's conditions the case stands for.  ``stored``, a JSON file under
+    the docs with the ``quantities`` (and ``ndof``) of a kept run of the
+    same command, stands for the case's run where the store has none: the
+    full run takes the case from it instead of running it (``--quick`` runs
+    it).
     """
 
     name: str
@@ -64,6 +68,7 @@ class Case:
     sets: dict[str, Any]
     quick: dict[str, Any]
     about: str
+    stored: str = ""
 
     def params(self, quick: bool = False) -> dict[str, Any]:
         return {**self.sets, **self.quick} if quick else dict(self.sets)
@@ -131,6 +136,67 @@ def over_body_and_tail(name: str) -> Measure:
         c = make_config(se.Config, res.params)
         return None if v is None else float(v) * c.body_length / (c.body_length + c.tail_length)
     return measure
+
+
+def _eel_config(res):
+    from models import soft_eel as se
+    from workbench.params import make_config
+
+    return make_config(se.Config, res.params)
+
+
+def drive_wavelength_ratio(res, params) -> float:
+    """The excitation's own wavelength over the body length A1-A7, from the run's
+    activation phases (:func:`models.soft_eel.drive_wavelength`)."""
+    from models import soft_eel as se
+
+    c = _eel_config(res)
+    return se.drive_wavelength(c) / c.body_length
+
+
+def slip_ratio(res, params) -> float | None:
+    """The run's swimming speed over its body wave's speed, U / (lambda f), lambda from
+    ``wavelength_ratio`` times the body length A1-A7."""
+    u, r = res.quantities.get("swim_speed"), res.quantities.get("wavelength_ratio")
+    if u is None or not r:
+        return None
+    c = _eel_config(res)
+    return float(u) / (float(r) * c.body_length * c.frequency)
+
+
+def experiment_slip_ratio(res, params) -> float:
+    """The experiment's slip ratio on the run's body length and frequency: 28 mm/s over
+    0.63 body lengths A1-A7 per period (Sec. 3.1, 3.2)."""
+    c = _eel_config(res)
+    return 0.028 / (0.63 * c.body_length * c.frequency)
+
+
+def speed_at_wavelength(ratio: float) -> Measure:
+    """The speed (m/s) of the run's slip ratio (:func:`slip_ratio`) with a body wave of
+    ``ratio`` body lengths instead of its own."""
+    def measure(res, params):
+        s = slip_ratio(res, params)
+        if s is None:
+            return None
+        c = _eel_config(res)
+        return s * ratio * c.body_length * c.frequency
+    return measure
+
+
+def last_cycle_wavelength(res, params) -> float | None:
+    """Wavelength over the body length A1-A7 (midline modes 2-3) from the last full
+    drive cycle the run's series reach: also for a run that failed later."""
+    import dataclasses
+
+    from models import soft_eel as se
+
+    c = _eel_config(res)
+    t = np.asarray(res.series.get("time", []))
+    if len(t) < 2 or t[-1] * c.frequency < 1.0:
+        return None
+    c = dataclasses.replace(c, cycles=float(t[-1] * c.frequency),
+                            discard_cycles=float(t[-1] * c.frequency - 1.0))
+    return se.wave_quantities(res.series, c).get("wavelength_ratio")
 
 
 def inflation_lead(res, params) -> float | None:
@@ -330,9 +396,26 @@ _EEL_QUICK = {"cycles": 0.25, "steps_per_cycle": 48, "body_h": 0.005, "far_h": 0
               "tank_length": 0.7, "head_distance": 0.1, "ramp_cycles": 1.0,
               "rise_fraction": 0.25}
 
+# the coarse mesh the eel's sweeps screen on (docs/scenes/soft_eel.md), imposed 28 mm/s,
+# enough cycles for a decomposition over the last two
+_EEL_SCREEN = {"mode": "imposed", "swim_speed": 0.028, "frequency": 0.9, "cycles": 4,
+               "discard_cycles": 2, "body_h": 0.005, "far_h": 0.04, "tank_length": 0.7,
+               "head_distance": 0.1, "steps_per_cycle": 40}
+
+#: the muscle forces (N) of the sensitivity study of the body wave to the fluid's share
+#: of the load (Sec. 2.3: in the robot the backbone's springiness is negligible)
+EEL_FORCE_LADDER = (10.0, 2.5)
+
+
+def _force_name(f: float) -> str:
+    return f"{f:g}".replace(".", "_")
+
+
 EEL_CASES = (
     Case("eel_self_propelled_09hz", "soft_eel", {"mode": "self_propelled", "frequency": 0.9},
-         _EEL_QUICK, "self-propelled, 0.9 Hz, 11 cycles, muscle-length calibration"),
+         _EEL_QUICK, "self-propelled, 0.9 Hz, 11 cycles, muscle-length calibration; the "
+         "default run (80 min on 2 threads), from its stored decomposition",
+         stored="figures/eel_modes/modes.json"),
     Case("eel_imposed_paper", "soft_eel",
          {"mode": "imposed", "swim_speed": 0.028, "frequency": 0.9, "cycles": 11,
           "discard_cycles": 5}, _EEL_QUICK,
@@ -342,25 +425,48 @@ EEL_CASES = (
           "discard_cycles": 5, "calibration": "stroke"}, _EEL_QUICK,
          "as eel_imposed_paper, the other reading of the calibration (Sec. 2.3): the "
          "stroke lambda L_n from rest"),
+    Case("eel_screen_coarse", "soft_eel", _EEL_SCREEN, _EEL_QUICK,
+         "screening the body wave: imposed 28 mm/s on the coarse mesh (5 mm / 40 mm, "
+         "40 steps per cycle), 4 cycles, 2 discarded; the scene's defaults otherwise"),
+    Case("eel_screen_coarse_stroke", "soft_eel", {**_EEL_SCREEN, "calibration": "stroke"},
+         _EEL_QUICK, "as eel_screen_coarse, the stroke reading of the calibration (Sec. 2.3; "
+         "11 times softer)"),
+    Case("eel_screen_coarse_lag3", "soft_eel", {**_EEL_SCREEN, "segment_lag": 1 / 3},
+         _EEL_QUICK, "as eel_screen_coarse, the other reading of Fig. 5 that switches only "
+         "at T/6 instants: segment i+1 follows segment i by T/3 (an excitation wave of "
+         "half the body)"),
+    *(Case(f"eel_screen_coarse_force{_force_name(f)}", "soft_eel",
+           {**_EEL_SCREEN, "muscle_force": f}, _EEL_QUICK,
+           f"as eel_screen_coarse, muscles of {f:g} N (E follows through the calibration, "
+           "the same static shape, Sec. 2.3): the fluid's share of the load grows")
+      for f in EEL_FORCE_LADDER),
 )
 
 _WAVE_WHERE = "Sec. 3.2, text on Fig. 16 (markers A1-A7 from modes 2-3)"
+#: the excitation's own wavelength beside the body's
+_DRIVE = {"drive": drive_wavelength_ratio}
+_SCREEN = {"fluid_modes": quantity("wavelength_ratio_fluid"), **_DRIVE,
+           "tail_amplitude_m": quantity("tail_amplitude"),
+           "largest_tail_m": largest("y_tail"), "last_cycle": last_cycle_wavelength,
+           "youngs_modulus_Pa": quantity("youngs_modulus")}
 EEL_ROWS = (
     Row("swim_speed_09hz", "swimming speed at 0.9 Hz", "eel_self_propelled_09hz",
         quantity("swim_speed"), "mm/s", 1e3, {"experiment": 28.0},
         "Sec. 3.1, text on Fig. 9", "steady phase t = 15-25 s, 0.9 Hz",
         "within 25 % of the experiment", within(28.0, 0.25),
         evidence={"last_change": quantity("swim_speed_change"),
-                  "spread": quantity("swim_speed_spread")}),
+                  "spread": quantity("swim_speed_spread"),
+                  "slip_ratio": slip_ratio, "experiment_slip_ratio": experiment_slip_ratio,
+                  "speed_at_0.63_m_s": speed_at_wavelength(0.63)}),
     Row("wavelength_imposed", "wavelength / body length, midline modes", "eel_imposed_paper",
         quantity("wavelength_ratio"), "", 1.0, {"experiment": 0.63}, _WAVE_WHERE,
         "imposed 28 mm/s, cycles 6-11, modes 2-3", "within 0.5-0.8 (anguilliform band)",
-        between(0.5, 0.8)),
+        between(0.5, 0.8), evidence=_DRIVE),
     Row("wavelength_fluid_imposed", "wavelength / body length, fluid-field modes (the paper's)",
         "eel_imposed_paper", quantity("wavelength_ratio_fluid"), "", 1.0, {"experiment": 0.63},
         _WAVE_WHERE + "; SVD of the fluid's lateral velocity (Sec. 2.5)",
         "imposed 28 mm/s, cycles 6-11, modes 2-3", "within 0.5-0.8 (anguilliform band)",
-        between(0.5, 0.8)),
+        between(0.5, 0.8), evidence=_DRIVE),
     Row("wavelength_with_tail_imposed", "the same wavelength / (body + tail)",
         "eel_imposed_paper", over_body_and_tail("wavelength_ratio_fluid"), "", 1.0,
         {"experiment": 0.49}, _WAVE_WHERE + "; the body's wavelength over the longer length",
@@ -370,11 +476,18 @@ EEL_ROWS = (
     Row("wavelength_imposed_stroke", "wavelength / body length, stroke calibration",
         "eel_imposed_paper_stroke", quantity("wavelength_ratio"), "", 1.0,
         {"experiment": 0.63}, _WAVE_WHERE, "as above, the stroke reading of Sec. 2.3",
-        "within 0.5-0.8 (anguilliform band)", between(0.5, 0.8)),
+        "within 0.5-0.8 (anguilliform band)", between(0.5, 0.8), evidence=_DRIVE),
     Row("wavelength_self_propelled", "wavelength / body length, self-propelled",
         "eel_self_propelled_09hz", quantity("wavelength_ratio"), "", 1.0,
         {"experiment": 0.63}, _WAVE_WHERE, "self-propelled at 0.9 Hz",
-        "within 0.5-0.8 (anguilliform band)", between(0.5, 0.8)),
+        "within 0.5-0.8 (anguilliform band)", between(0.5, 0.8), evidence=_DRIVE),
+    *(Row(f"wavelength_{c.name.removeprefix('eel_')}",
+          f"wavelength / body length, coarse screen, {label}", c.name,
+          quantity("wavelength_ratio"), "", 1.0, {"experiment": 0.63}, _WAVE_WHERE,
+          "imposed 28 mm/s, coarse mesh, cycles 3-4, modes 2-3", evidence=_SCREEN)
+      for c, label in zip(EEL_CASES[3:], ("defaults", "stroke calibration", "lag T/3",
+                                          *(f"{f:g} N muscles" for f in EEL_FORCE_LADDER)),
+                          strict=True)),
 )
 
 # -- Maruthavanan et al. 2021 ---------------------------------------------------------
@@ -613,16 +726,48 @@ def entry_of(res, case: Case, params: dict, error: dict | None = None,
 
 def refresh_measures(case: Case, entry: dict, h5: Path) -> dict:
     """``entry`` with ``case``'s measures taken again from the kept ``result.h5`` (a measure
-    added or changed since the run); the entry as it is where the file is gone."""
+    added or changed since the run); where the file is gone, the measures the entry lacks
+    that its stored quantities and overrides give (:func:`stored_result`)."""
     from workbench.result import Result
 
-    if not h5.exists():
-        return entry
-    try:
-        res = Result.from_hdf5(h5)
-    except (OSError, ValueError, KeyError):
-        return entry
-    return {**entry, "measures": measures_of(res, case, entry["sets"])}
+    res = None
+    if h5.exists():
+        try:
+            res = Result.from_hdf5(h5)
+        except (OSError, ValueError, KeyError):
+            pass
+    if res is not None:
+        return {**entry, "measures": measures_of(res, case, entry["sets"])}
+    return with_stored_measures(case, entry)
+
+
+def with_stored_measures(case: Case, entry: dict) -> dict:
+    """``entry`` with the measures it lacks that its stored quantities and overrides give
+    (:func:`stored_result`); those it has are kept."""
+    kept = {k: v for k, v in entry.get("measures", {}).items() if v is not None}
+    return {**entry, "measures": {**measures_of(stored_result(case, entry), case,
+                                                entry["sets"]), **kept}}
+
+
+def stored_result(case: Case, entry: dict):
+    """A result without series standing for ``entry``: its quantities and overrides."""
+    from workbench.result import Result
+
+    return Result(case.scene, dict(entry.get("sets") or {}),
+                  quantities=dict(entry.get("quantities") or {}),
+                  status=entry.get("status", "succeeded"))
+
+
+def entry_from_stored(case: Case, path: Path) -> dict | None:
+    """The stored entry of ``case`` from its kept run's JSON ``path`` (:attr:`Case.stored`):
+    its quantities and unknowns, the measures they give; None where the file is gone."""
+    data = _load(path)
+    if not data.get("quantities"):
+        return None
+    entry = {"sets": case.params(), "status": "succeeded", "wall_time_s": None,
+             "ndof": data.get("ndof"), "quantities": data["quantities"], "measures": {},
+             "error": None, "stored_from": str(path)}
+    return with_stored_measures(case, entry)
 
 
 # ------------------------------------------------------------------ reporting
@@ -743,6 +888,11 @@ def validate(scenes, names, quick: bool, out: Path, docs: Path | None, threads_n
                 store["cases"][case.name] = refresh_measures(
                     case, {**store["cases"][twin], "same_run_as": twin},
                     runs / twin / "result.h5")
+                continue
+            stored = (entry_from_stored(case, docs / case.stored)
+                      if case.stored and docs is not None and not quick else None)
+            if stored is not None:  # a kept run of the same command
+                store["cases"][case.name] = stored
                 continue
             if not run:
                 continue

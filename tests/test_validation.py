@@ -105,6 +105,29 @@ def test_quick_runs_every_case_writes_the_report_and_resumes(tmp_path, monkeypat
     assert again["rows"] == fish["rows"]
 
 
+def test_a_case_kept_as_a_stored_run_is_taken_from_it_not_run(tmp_path, monkeypatch):
+    case = v.CASES["eel_self_propelled_09hz"]
+    kept = tmp_path / "docs" / case.stored
+    kept.parent.mkdir(parents=True)
+    kept.write_text(json.dumps({"ndof": 100, "quantities": {
+        "swim_speed": 0.0324, "wavelength_ratio": 1.0, "swim_speed_change": 0.001}}))
+
+    def no_run(*args, **kwargs):
+        raise AssertionError("a case with a stored run was run")
+
+    monkeypatch.setattr(v, "run_case", no_run)
+    reports, ok = v.validate(("soft_eel",), {case.name}, False, tmp_path / "out",
+                             tmp_path / "docs")
+    rows = {r["key"]: r for r in reports["soft_eel"]["rows"]}
+    speed = rows["swim_speed_09hz"]
+    assert speed["value"] == pytest.approx(32.4) and speed["meets_goal"] is True
+    assert speed["evidence"]["slip_ratio"] == pytest.approx(0.0324 / (0.36 * 0.9))
+    assert speed["evidence"]["speed_at_0.63_m_s"] == pytest.approx(0.63 * 0.0324)
+    assert rows["wavelength_self_propelled"]["evidence"]["drive"] == pytest.approx(1.0)
+    entry = reports["soft_eel"]["cases"][case.name]
+    assert entry["status"] == "succeeded" and entry["stored_from"].endswith(case.stored)
+
+
 def test_the_inflation_lead_is_how_much_earlier_the_last_chamber_inflates():
     t = np.linspace(0.0, 1.0, 101)
     res = Result(scene="pneunet", params={}, series={
