@@ -447,7 +447,8 @@ _WAVE_WHERE = "Sec. 3.2, text on Fig. 16 (markers A1-A7 from modes 2-3)"
 _DRIVE = {"drive": drive_wavelength_ratio}
 _SCREEN = {"fluid_modes": quantity("wavelength_ratio_fluid"), **_DRIVE,
            "tail_amplitude_m": quantity("tail_amplitude"),
-           "largest_tail_m": largest("y_tail"), "last_cycle": last_cycle_wavelength,
+           "forward_force_N": quantity("mean_axial_force"), "largest_tail_m": largest("y_tail"),
+           "last_cycle": last_cycle_wavelength,
            "youngs_modulus_Pa": quantity("youngs_modulus")}
 EEL_ROWS = (
     Row("swim_speed_09hz", "swimming speed at 0.9 Hz", "eel_self_propelled_09hz",
