@@ -185,7 +185,8 @@ def speed_at_wavelength(ratio: float) -> Measure:
 
 def last_cycle_wavelength(res, params) -> float | None:
     """Wavelength over the body length A1-A7 (midline modes 2-3) from the last full
-    drive cycle the run's series reach: also for a run that failed later."""
+    drive cycle the run's series reach (and one sample interval more): also for a run
+    that failed."""
     import dataclasses
 
     from models import soft_eel as se
@@ -194,8 +195,8 @@ def last_cycle_wavelength(res, params) -> float | None:
     t = np.asarray(res.series.get("time", []))
     if len(t) < 2 or t[-1] * c.frequency < 1.0:
         return None
-    c = dataclasses.replace(c, cycles=float(t[-1] * c.frequency),
-                            discard_cycles=float(t[-1] * c.frequency - 1.0))
+    c = dataclasses.replace(c, discard_cycles=max(
+        float(t[-1] * c.frequency) - 1.0 - c.frequency / c.sample_rate, 0.0))
     return se.wave_quantities(res.series, c).get("wavelength_ratio")
 
 
