@@ -617,24 +617,23 @@ FINDINGS = {
     **dict.fromkeys(
         ["wavelength_imposed", "wavelength_fluid_imposed", "wavelength_with_tail_imposed",
          "wavelength_self_propelled"],
-        "the measured cause: the modelled body follows its excitation. The drive's own "
-        "wavelength (Fig. 5 read as a T/6 lag per segment over six segments; drive) is "
-        "A1-A7 exactly, 1.00; the body's is 6-10 % longer (1.06 fluid field, 1.10 midline, "
-        "1.09 self-propelled). The 0.63 is the experiment's markers on the simulation's "
-        "temporal modes (Sec. 2.5: phi = Y W^-1; Sec. 3.2), and the paper says its robot's "
-        "waves do not follow the excitation's wavelength (Sec. 5). Screened on the coarse "
-        "mesh (the eel_screen rows): the stroke calibration reaches the channel wall within "
-        "the ramp; muscles of 10 N (four times the water's share of the load) lengthen it "
-        "to 1.10 against the coarse default's 1.01; the other reading of Fig. 5, a T/3 lag "
-        "(drive 0.50), on its row (docs/scenes/soft_eel.md, 'Validation: the body wave "
-        "and the speed')"),
+        "measured: the modelled body keeps a wave of at least its length whatever the "
+        "drive's: the drive's own wavelength (Fig. 5 read as a T/6 lag per segment; drive) "
+        "is A1-A7, 1.00, the body's 1.06-1.10 (1.09 self-propelled); with a T/3 lag (drive "
+        "0.50) the coarse body's is 1.39 (cycle 4: 1.06), with 10 N muscles (four times the "
+        "water's share) 1.10 against 1.01, and the stroke calibration reaches the wall in "
+        "the ramp (the eel_screen rows). No reading tried shortens it towards 0.63, which is "
+        "the experiment's markers on the simulation's temporal modes (Sec. 2.5, 3.2); the "
+        "paper says its robot's waves do not follow the excitation (Sec. 5). What sets the "
+        "model's long wave is not yet measured (docs/scenes/soft_eel.md, 'Validation: the "
+        "body wave and the speed')"),
     "swim_speed_09hz": (
         "the speed gap is the wavelength gap at the experiment's slip: the run's slip ratio "
         "U / (lambda f) is 0.131 on its 1.09-body-length wave, the experiment's 0.137 on "
         "0.63, and at the run's slip a 0.63 wave swims 26.8 mm/s (speed_at_0.63). "
         "Arithmetic at a constant slip, not a run: over 0.5-2 Hz the project's slip ranges "
         "0.04-0.54 at nearly the same wave, and no run with a shorter body wave has been "
-        "self-propelled; the wave is the drive's (the wavelength rows)"),
+        "self-propelled; no reading tried shortens the wave (the wavelength rows)"),
     "wavelength_imposed_stroke": (
         "not run at the default mesh: its coarse screen (eel_screen_coarse_stroke) swings "
         "A6 79 mm off the centreline within the ramp and the water's mesh folds between it "
@@ -649,6 +648,9 @@ FINDINGS = {
         "the same static shape, Sec. 2.3): the wave does not shorten, 1.10 against the coarse "
         "default's 1.01 at nearly the same tail amplitude; a sensitivity study, not a fit: "
         "the default stays 40 N. The 2.5 N rung was not run: the first moved away from 0.63"),
+    "wavelength_screen_coarse_lag3": (
+        "the other reading of Fig. 5 (drive 0.50): the body does not follow it, 1.39 over "
+        "cycles 3-4 (1.06 from cycle 4, 1.59 fluid field) against the default's 1.01"),
     "wavelength_screen_coarse": (
         "8 % below the default mesh's eleven-cycle 1.10: the screen compares readings, not "
         "the paper; its fluid-field modes 2-3 are not the travelling pair on this mesh "
