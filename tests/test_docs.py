@@ -145,11 +145,13 @@ def test_readme_scene_numbers_are_the_validation_studys():
     assert fish, "the fish's row names its 1 Hz tail distance in 3D"
     assert int(fish[1]) == round(100 * _validation_row("robotic_fish",
                                                        "tail_1hz_sine_3d")["difference"])
-    eel = re.search(r"body wave ([\d.]+) body lengths against ([\d.]+)", text)
-    assert eel, "the eel's row names its body wave"
+    eel = re.search(r"body wave ([\d.]+) body lengths \(its drive's own: ([\d.]+)\) "
+                    r"against the experiment's ([\d.]+)", text)
+    assert eel, "the eel's row names its body wave and its drive's"
     row = _validation_row("soft_eel", "wavelength_fluid_imposed")
     assert float(eel[1]) == round(row["value"], 2)
-    assert float(eel[2]) == row["paper"]["experiment"]
+    assert float(eel[2]) == round(row["evidence"]["drive"], 2)
+    assert float(eel[3]) == row["paper"]["experiment"]
     tip = re.search(r"tip under gravity (\d+) % off in x, (\d+) % in y", text)
     assert tip, "the actuator's row names its gravity tip distances"
     for got, key in zip(tip.groups(), ("tip_dx_gravity_3d", "tip_dy_gravity_3d")):
