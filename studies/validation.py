@@ -353,6 +353,9 @@ FISH_CASES = (
     Case("fish_1hz_sine_2d_hu_washizu_level1", "robotic_fish",
          {**_FISH_2D, "frequency": 1.0, "waveform": "sine", "level": 1}, _FISH_QUICK,
          "the mesh rung of fish_1hz_sine_2d_hu_washizu: every element size halved"),
+    Case("fish_1hz_sine_3d_low_field", "robotic_fish",
+         {**_FISH_3D, "frequency": 1.0, "waveform": "sine", "field_regime": "low"},
+         _FISH_QUICK, "3D, 1 Hz, sine drive, Table 1's low-field piezo coefficients"),
     Case("fish_1hz_sine_2d_low_field", "robotic_fish",
          {**_FISH_2D, "frequency": 1.0, "waveform": "sine", "field_regime": "low"},
          _FISH_QUICK, "2D section, 1 Hz, sine drive, Table 1's low-field piezo "
@@ -402,6 +405,10 @@ FISH_ROWS = (
         "fish_1hz_sine_2d_hu_washizu", quantity("tail_amplitude"), "mm", 1e3, _TAIL_1HZ,
         _TAIL_WHERE, _TAIL_COND + "; here the 2D section", evidence=_STEADY,
         rungs=("fish_1hz_sine_2d_hu_washizu_dt80", "fish_1hz_sine_2d_hu_washizu_level1")),
+    Row("tail_1hz_sine_3d_low_field", "tail-end amplitude at 1 Hz, sine, low-field "
+        "coefficients", "fish_1hz_sine_3d_low_field", quantity("tail_amplitude"), "mm", 1e3,
+        _TAIL_1HZ, _TAIL_WHERE, _TAIL_COND + "; d33 / d31 = 400 / -170 pm/V (Table 1)",
+        "within 20 % of the experiment", within(24.7, 0.2), evidence=_STEADY),
     Row("tail_1hz_sine_2d_low_field", "tail-end amplitude at 1 Hz, sine (2D, low-field "
         "coefficients)", "fish_1hz_sine_2d_low_field", quantity("tail_amplitude"), "mm", 1e3,
         _TAIL_1HZ, _TAIL_WHERE, _TAIL_COND + "; here the 2D section, d33 / d31 = 400 / -170 "
@@ -691,6 +698,18 @@ FINDINGS = {
         "earlier: a late breakdown at a switch, not a growing response. Cause not yet found"),
     "tail_1hz_sine_2d_hu_washizu": "the same run in the displacement form gives 29.88 mm "
                                    "(tail_1hz_sine_2d): the form is not the gap",
+    "tail_1hz_sine_3d": (
+        "3D and the 2D section agree to 2.7 % (30.69 and 29.87 mm): the section is not the "
+        "gap. Table 1 lists a low- and a high-field piezo pair and does not say which drove "
+        "the paper's simulation (the default is the high-field pair): with the low-field "
+        "pair the 2D section's amplitude is 0.919 of the high-field one "
+        "(tail_1hz_sine_2d_low_field), which on the 3D value is 28.2 mm, +14 %, inside the "
+        "goal; the 3D run of that reading (fish_1hz_sine_3d_low_field) is still to run. The "
+        "paper names the float on the prototype's top (Sec. 2.3, 3.2; not dimensioned, not "
+        "modelled) as a key cause of its own simulation's +38 %"),
+    "tail_1hz_sine_2d_low_field": (
+        "the other reading of Table 1: 27.46 mm against 29.87 mm with the high-field pair "
+        "(ratio 0.919; d33 alone would give 0.870, d31 falls more)"),
     **dict.fromkeys(
         ["tail_1hz_sine_3d_paper_W", "tail_1hz_sine_2d_paper_W"],
         "Table 1's W = 0.0533 mm in Eq. 5 gives ten times the data sheet's free strain: the "
