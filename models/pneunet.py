@@ -59,6 +59,10 @@ INLET_D = 2 * MM
 #: Geometric tolerance (m) of the naming of faces and edges (OCC boxes are padded by 1e-7).
 TOL = 1e-6
 
+#: ``h_channel`` (full3d) that puts at least three air cells across the 2 mm channel and the
+#: inlet tube (tests/test_pneunet.py; docs/scenes/pneunet.md, "full3d").
+H_CHANNEL_3_CELLS = 0.48 * MM
+
 VARIANTS = ("chamber2d", "section2d", "full3d")
 #: Readings of the clamp (``clamp``; chamber2d has its own: both outer edges).
 CLAMPS = ("left_top", "chamber_left_top", "left", "chamber_left", "chamber_sides_top")
@@ -105,6 +109,9 @@ class Config:
                             "2 mm (3D)", min=0.0, max=0.01, resolve="h_solid")
     h_air: float | None = param(None, "m", "element size in the air; none (or 0): 1 mm (2D) / "
                                 "3 mm (3D)", min=0.0, max=0.01, resolve="h_fluid")
+    h_channel: float | None = param(None, "m", "element size in the air of the channels and "
+                                    "the inlet tube; none (or 0): h_air (docs/parameters.md)",
+                                    min=0.0, max=0.01, resolve="h_channel_air")
     bulk_modulus: float = param(22e6, "Pa", "bulk modulus kappa of the silicone's volumetric "
                                 "term (100 x the shear modulus 2 C1: Poisson 0.495)",
                                 min=0.0, min_exclusive=True, max=1e10)
@@ -175,6 +182,10 @@ class Config:
     @property
     def h_fluid(self) -> float:
         return self.h_air or (1 * MM if self.dim == 2 else 3 * MM)
+
+    @property
+    def h_channel_air(self) -> float:
+        return self.h_channel or self.h_fluid
 
     @property
     def clamp_base(self) -> bool:
@@ -302,8 +313,10 @@ def geometry_2d(config: Config, with_air: bool):
 
 
 def _glue_with_air(config: Config, lower, top, parts, with_air: bool, dim: int):
-    """Cut the cavity network ``parts`` out of the chamber layer ``top``; glue the base,
-    the chamber layer and (``with_air``) the air parts into one conforming shape.
+    """Cut the cavity network ``parts`` (the cavities, then the channels and the inlet
+    tube) out of the chamber layer ``top``; glue the base, the chamber layer and
+    (``with_air``) the air parts into one conforming shape, the channels and the tube
+    meshed at ``h_channel``.
 
     The air parts are glued in even without air, so that the walls are split
     where cavities and channels meet (their names differ)."""
@@ -326,9 +339,12 @@ def _glue_with_air(config: Config, lower, top, parts, with_air: bool, dim: int):
     for s in silicone:
         regions(s).name = "silicone"
         regions(s).maxh = config.h_solid
-    for p in parts:
+    n = layout(config).n  # the cavities come first, then the channels and the tube
+    for k, p in enumerate(parts):
         regions(p).name = "air"
-        regions(p).maxh = config.h_fluid
+        regions(p).maxh = config.h_fluid if k < n else config.h_channel_air
+        if k >= n:  # and their walls, shared with the silicone and the cavities
+            (p.edges if dim == 2 else p.faces).maxh = config.h_channel_air
     shape = Glue(silicone + parts)
     if not with_air:  # the silicone alone, its walls split where the air parts meet
         shape = Glue([r for r in regions(shape) if r.name == "silicone"])

@@ -144,6 +144,44 @@ def test_full3d_mesh_names_every_wall():
     assert set(mesh.GetMaterials()) == {"silicone", "air"}
 
 
+def _cells_across(mesh, boxes, width):
+    """``width`` over the median size (mean edge length) of the air tets whose centres lie
+    in ``boxes`` ((x0, x1, y0, y1, z0, z1) each)."""
+    V = np.array([v.point for v in mesh.vertices])
+    sizes = []
+    for el in mesh.Elements():
+        P = V[[v.nr for v in el.vertices]]
+        c = P.mean(axis=0)
+        if el.mat == "air" and any(all(b[2 * k] <= c[k] <= b[2 * k + 1] for k in range(3))
+                                   for b in boxes):
+            sizes.append(np.mean([np.linalg.norm(P[i] - P[j])
+                                  for i in range(4) for j in range(i + 1, 4)]))
+    assert sizes
+    return width / np.median(sizes)
+
+
+def test_full3d_h_channel_puts_three_cells_across_the_channel_and_the_tube():
+    """h_channel sets the element size in the air of the channels and the inlet tube; at
+    H_CHANNEL_3_CELLS both have at least three cells across their 2 mm (width over the
+    median element's mean edge length), where the default (h_air) has fewer than two
+    across the channel."""
+    from models import pneunet as pn
+
+    scene = get_scene("pneunet")
+    base = {"variant": "full3d", "chambers": 3, "h": 0.003}
+    cfg = scene.make_config(base)
+    g, zc, r = pn.layout(cfg), 0.5 * cfg.depth, 0.5 * pn.INLET_D
+    channels = [(a0, a1, b0, b1, zc - r, zc) for a0, a1, b0, b1 in
+                (g.channel(i) for i in range(g.n - 1))]
+    tube = [(g.inlet_x - r, g.inlet_x + r, g.cavity(0)[3], g.y_top, zc - r, zc)]
+    assert cfg.h_channel_air == cfg.h_fluid
+    coarse = pn.make_mesh(cfg)
+    fine = pn.make_mesh(scene.make_config({**base, "h_channel": pn.H_CHANNEL_3_CELLS}))
+    assert _cells_across(coarse, channels, pn.CHANNEL) < 2
+    assert _cells_across(fine, channels, pn.CHANNEL) >= 3
+    assert _cells_across(fine, tube, pn.INLET_D) >= 3
+
+
 def test_full3d_symmetry_plane_halves_the_actuator():
     """The default 3D mesh is the half z <= depth/2: every volume and wall area is half
     the whole actuator's, and on the mid-plane the displacement's z-component is fixed
