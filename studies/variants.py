@@ -11,7 +11,9 @@ their ``result.h5`` read back) with ``--threads`` threads each, ``--parallel``
 of them at a time, so two variants on two cores share the machine's load alike: their wall times are
 comparable, their ratio is the figure to quote.  For each variant it prints
 the wall time, Newton iterations, factorisations and failed attempts per
-step, the seconds spent refreshing Jacobians and compiling integrands, and
+step, the seconds spent refreshing Jacobians and compiling integrands, the
+time steps' own cost (seconds, Newton iterations and factorisations per time
+step, a static preload step such as pneunet's gravity step left out), and
 the headline quantities with their relative difference from the first
 variant.  ``--env NAME:VAR=VALUE,...`` runs variant NAME with environment
 variables set (e.g. ``CCACHE_DISABLE=1`` against a warm compiler cache: with
@@ -37,7 +39,23 @@ from . import common
 
 #: Solver figures copied from a run's metadata into its row.
 SOLVER_KEYS = ("ndof", "steps", "newton_iterations_per_step", "factorizations_per_step",
-               "failed_steps", "substeps", "refresh_time_s", "wall_time_s", "compile_time_s")
+               "failed_steps", "substeps", "refresh_time_s", "wall_time_s", "compile_time_s",
+               "wall_per_step_s")
+
+
+#: The time steps' own figures (:func:`time_step_work`).
+STEP_KEYS = ("step_newton_per_step", "step_factorizations_per_step")
+
+
+def time_step_work(series: dict) -> dict:
+    """Newton iterations and factorisations per time step after the initial state (a
+    static preload step's work left out), from a result's cumulative solver series."""
+    n, f = series.get("newton_iterations_total"), series.get("factorizations_total")
+    if n is None or f is None or len(n) < 2:
+        return {}
+    steps = len(n) - 1
+    return {"step_newton_per_step": float(n[-1] - n[0]) / steps,
+            "step_factorizations_per_step": float(f[-1] - f[0]) / steps}
 
 
 def parse_variant(text: str) -> tuple[str, list[str]]:
@@ -75,7 +93,8 @@ def run_variant(scene: str, sets: list[str], threads: int,
                     "error": {"message": proc.stderr.strip()[-2000:]}}
         res = Result.from_hdf5(path)
     return {"status": res.status, "quantities": res.quantities, "error": res.error,
-            "metadata": res.metadata, "process_wall_s": wall}
+            "metadata": {**res.metadata, **time_step_work(res.series)},
+            "process_wall_s": wall}
 
 
 def row_of(name: str, sets: list[str], out: dict, first: dict | None) -> dict:
@@ -84,7 +103,8 @@ def row_of(name: str, sets: list[str], out: dict, first: dict | None) -> dict:
     row = {"variant": name, "sets": sets, "env": out.get("env", {}),
            "status": out.get("status"),
            "process_wall_s": out.get("process_wall_s"),
-           **{k: meta.get(k) for k in SOLVER_KEYS}, "quantities": out.get("quantities", {})}
+           **{k: meta.get(k) for k in SOLVER_KEYS + STEP_KEYS},
+           "quantities": out.get("quantities", {})}
     if out.get("status") != "succeeded":
         row["error"] = out.get("error")
     if first is not None and first.get("quantities"):
@@ -97,13 +117,14 @@ def row_of(name: str, sets: list[str], out: dict, first: dict | None) -> dict:
 
 def print_rows(rows: list[dict], out=sys.stdout) -> None:
     head = ("variant", "status", "wall s", "Newton/step", "fact./step", "failed", "refresh s",
-            "compile s", "process s")
+            "compile s", "process s", "s/step", "step Newton", "step fact.")
     print("  ".join(f"{h:>12}" for h in head), file=out)
     for r in rows:
         cells = (r["variant"], r["status"], r.get("wall_time_s"),
                  r.get("newton_iterations_per_step"), r.get("factorizations_per_step"),
                  r.get("failed_steps"), r.get("refresh_time_s"), r.get("compile_time_s"),
-                 r.get("process_wall_s"))
+                 r.get("process_wall_s"), r.get("wall_per_step_s"),
+                 *(r.get(k) for k in STEP_KEYS))
         print("  ".join(f"{format_number(c):>12}" for c in cells), file=out)
         for k, v in r["quantities"].items():
             diff = r.get("difference", {}).get(k)
