@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from models.pneunet import H_CHANNEL_3_CELLS
 from workbench.jsontext import dumps
 
 from . import common
@@ -386,6 +387,11 @@ _PN_QUICK = {"variant": "chamber2d", "h": 0.001, "h_air": 0.002, "steps": 4}
 _GRAVITY_3D = {"variant": "full3d", "model": "fem", "peak_pressure": 0.0, "ramp_time": 0.01,
                "steps": 1}
 _GRAVITY_2D = {**_GRAVITY_3D, "variant": "section2d"}
+# the ramps' air pressures are the flow's: at least three air cells across the 2 mm channel
+# and the inlet tube (one or less at h_air = 3 mm); the silicone at 3 mm, the coarsest its
+# 1 mm walls allow (its gravity sag 0.4 % from the 2 mm default's)
+_RAMP_3D = {"variant": "full3d", "model": "fsi", "h": 0.003, "h_channel": H_CHANNEL_3_CELLS}
+_RAMP_MESH = "; 3 air cells across the channel and the tube (h_channel), silicone at 3 mm"
 _CLAMP_ABOUT = {"left_top": "the left face over the whole height and the top face",
                 "chamber_left_top": "the first chamber's left face above the base and its top",
                 "left": "the left face over the whole height only",
@@ -412,14 +418,13 @@ PNEUNET_CASES = (
     *(Case(f"pneunet_gravity_2d_{k}", "pneunet", {**_GRAVITY_2D, "clamp": k},
            {**_PN_QUICK, "steps": 1}, f"screening in the 2D section, clamp: {about}")
       for k, about in _CLAMP_ABOUT.items()),
-    Case("pneunet_ramp1s_3d", "pneunet",
-         {"variant": "full3d", "model": "fsi", "ramp_time": 1.0, "steps": 100},
-         {**_PN_QUICK, "ramp_time": 0.1},
-         "3D FSI, gravity, 0 -> 50 kPa over 1 s in 0.01 s steps"),
+    Case("pneunet_ramp1s_3d", "pneunet", {**_RAMP_3D, "ramp_time": 1.0, "steps": 100},
+         {**_PN_QUICK, "h_channel": None, "ramp_time": 0.1},
+         "3D FSI, gravity, 0 -> 50 kPa over 1 s in 0.01 s steps" + _RAMP_MESH),
     Case("pneunet_ramp01s_3d", "pneunet",
-         {"variant": "full3d", "model": "fsi", "ramp_time": 0.1, "steps": 100,
-          "gravity": False}, {**_PN_QUICK, "ramp_time": 0.01},
-         "3D FSI, no gravity, 0 -> 50 kPa over 0.1 s"),
+         {**_RAMP_3D, "ramp_time": 0.1, "steps": 100, "gravity": False},
+         {**_PN_QUICK, "h_channel": None, "ramp_time": 0.01},
+         "3D FSI, no gravity, 0 -> 50 kPa over 0.1 s" + _RAMP_MESH),
 )
 
 _GRAVITY = "3D, 0 kPa after the stationary gravity step, right-most tip; FSI and FEM alike"
