@@ -149,7 +149,11 @@ class Config:
                                                         "steps (from the extrapolated start)")
     newton_max_iterations: int = wp.newton_max_iterations_param(30)
     newton_secant_pairs: int = wp.secant_pairs_param()
-    newton_krylov: int = wp.krylov_param()
+    # on the 3D actuator's larger meshes a refresh costs more than Krylov steps on the kept
+    # factorisation (docs/scenes/pneunet.md, "full3d")
+    newton_krylov: int | None = wp.krylov_param(
+        None, "GMRES products per Newton correction on a kept Jacobian before a refresh; "
+        "none: 20 in 3D, 0 in 2D", resolve="newton_krylov_in_use")
     clamp: str = param("left_top", "", "section2d, full3d: which faces are fixed (readings of "
                        "the paper's clamp, docs/model-notes.md)", choices=CLAMPS)
     symmetry: bool = param(True, "", "full3d: model the half z <= depth/2 with a mirror plane; "
@@ -182,6 +186,11 @@ class Config:
     @property
     def h_fluid(self) -> float:
         return self.h_air or (1 * MM if self.dim == 2 else 3 * MM)
+
+    @property
+    def newton_krylov_in_use(self) -> int:
+        """GMRES products per Krylov correction: ``newton_krylov``, or 20 in 3D, 0 in 2D."""
+        return wp.krylov_in_use(self.newton_krylov, self.dim)
 
     @property
     def h_channel_air(self) -> float:

@@ -200,9 +200,7 @@ class Config:
     @property
     def newton_krylov_in_use(self) -> int:
         """GMRES products per Krylov correction: ``newton_krylov``, or 20 in 3D, 0 in 2D."""
-        if self.newton_krylov is not None:
-            return self.newton_krylov
-        return KRYLOV_3D if self.dim == 3 else 0
+        return wp.krylov_in_use(self.newton_krylov, self.dim)
 
     @property
     def far_h_in_use(self) -> float:
@@ -271,8 +269,6 @@ def depth(config: Config) -> float:
 #: Element size along the body at level 0 (m), and the far-field size of the tank.
 H_BODY_2D, H_FAR_2D = 2.0e-3, 40e-3
 H_BODY_3D, H_FAR_3D = 15.0e-3, 120e-3
-#: GMRES products per Krylov correction of the 3D fish's Newton (NewtonSettings.krylov).
-KRYLOV_3D = 20
 
 
 def _layers_2d(c: Config):

@@ -145,6 +145,18 @@ def secant_pairs_param(default: int = 0) -> Any:
                  "(Anderson); 0: plain chord iterations", min=0, max=50)
 
 
+#: ``newton_krylov`` where a scene leaves it to the dimension (:func:`krylov_in_use`).
+KRYLOV_3D = 20
+
+
+def krylov_in_use(value: int | None, dim: int) -> int:
+    """GMRES products per Krylov correction: ``value``, or :data:`KRYLOV_3D` in 3D and 0 in
+    2D where it is None."""
+    if value is not None:
+        return value
+    return KRYLOV_3D if dim == 3 else 0
+
+
 def krylov_param(default: int | None = 0, doc: str = "GMRES products per Newton correction "
                  "on a kept Jacobian before refreshing it; 0: none", *,
                  resolve: str | None = None) -> Any:
