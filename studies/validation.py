@@ -442,6 +442,11 @@ def _force_name(f: float) -> str:
     return f"{f:g}".replace(".", "_")
 
 
+# the screening cases' coarse versions: those of the paper's cases where the reading is
+# the same (one run shared by --quick), the reading's own run where it differs
+_EEL_SCREEN_QUICK = {**_EEL_QUICK, "discard_cycles": 5}
+_EEL_READING_QUICK = {**_EEL_SCREEN_QUICK, "cycles": 0.125}
+
 EEL_CASES = (
     Case("eel_self_propelled_09hz", "soft_eel", {"mode": "self_propelled", "frequency": 0.9},
          _EEL_QUICK, "self-propelled, 0.9 Hz, 11 cycles, muscle-length calibration; the "
@@ -456,18 +461,18 @@ EEL_CASES = (
           "discard_cycles": 5, "calibration": "stroke"}, _EEL_QUICK,
          "as eel_imposed_paper, the other reading of the calibration (Sec. 2.3): the "
          "stroke lambda L_n from rest"),
-    Case("eel_screen_coarse", "soft_eel", _EEL_SCREEN, _EEL_QUICK,
+    Case("eel_screen_coarse", "soft_eel", _EEL_SCREEN, _EEL_SCREEN_QUICK,
          "screening the body wave: imposed 28 mm/s on the coarse mesh (5 mm / 40 mm, "
          "40 steps per cycle), 4 cycles, 2 discarded; the scene's defaults otherwise"),
     Case("eel_screen_coarse_stroke", "soft_eel", {**_EEL_SCREEN, "calibration": "stroke"},
-         _EEL_QUICK, "as eel_screen_coarse, the stroke reading of the calibration (Sec. 2.3; "
+         _EEL_SCREEN_QUICK, "as eel_screen_coarse, the stroke reading of the calibration (Sec. 2.3; "
          "11 times softer)"),
     Case("eel_screen_coarse_lag3", "soft_eel", {**_EEL_SCREEN, "segment_lag": 1 / 3},
-         _EEL_QUICK, "as eel_screen_coarse, the other reading of Fig. 5 that switches only "
+         _EEL_READING_QUICK, "as eel_screen_coarse, the other reading of Fig. 5 that switches only "
          "at T/6 instants: segment i+1 follows segment i by T/3 (an excitation wave of "
          "half the body)"),
     *(Case(f"eel_screen_coarse_force{_force_name(f)}", "soft_eel",
-           {**_EEL_SCREEN, "muscle_force": f}, _EEL_QUICK,
+           {**_EEL_SCREEN, "muscle_force": f}, _EEL_READING_QUICK,
            f"as eel_screen_coarse, muscles of {f:g} N (E follows through the calibration, "
            "the same static shape, Sec. 2.3): the fluid's share of the load grows")
       for f in EEL_FORCE_LADDER),

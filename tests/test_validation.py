@@ -87,7 +87,7 @@ def test_bad_arguments_exit_2_naming_them(capsys):
 
 
 def test_quick_runs_every_case_writes_the_report_and_resumes(tmp_path, monkeypatch):
-    rc = v.main(["--quick", "--out", str(tmp_path), "--threads", "1"])
+    rc = v.main(["--quick", "--out", str(tmp_path), "--threads", "2"])
     assert rc in (0, 3)
     md = (tmp_path / "validation.md").read_text()
     assert "they validate nothing" in md
