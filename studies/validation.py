@@ -130,16 +130,14 @@ def over_body_and_tail(name: str) -> Measure:
     the same wavelength divided by the longer length, as the eel paper states its 0.49
     (Sec. 3.2)."""
     def measure(res, params):
-        from models import soft_eel as se
-        from workbench.params import make_config
-
         v = res.quantities.get(name)
-        c = make_config(se.Config, res.params)
+        c = _eel_config(res)
         return None if v is None else float(v) * c.body_length / (c.body_length + c.tail_length)
     return measure
 
 
 def _eel_config(res):
+    """The soft-eel configuration the result ``res`` was run with."""
     from models import soft_eel as se
     from workbench.params import make_config
 

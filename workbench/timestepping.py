@@ -149,7 +149,6 @@ ERROR_CONSTANT = {1: 1.0 / 3.0, 2: 1.0 / 13.0}
 ERROR_FIELDS = ("v", "d")
 
 
-
 @dataclass
 class TimeLoop:
     """Theta-scheme integration from the current state to ``t_end`` (docs/time-stepping.md).
