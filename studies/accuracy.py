@@ -11,17 +11,28 @@ sequence, and marks the Pareto front of error against wall time.  Writes
 ``accuracy_<scene>.csv``, ``.json`` and a log-log plot ``.png`` into --out
 (``accuracy_<scene>_<variant>.*`` for a scene's second ladder, e.g. the
 eel's in water: ``--set fluid=true``).
+
+    python -m studies.accuracy robotic_fish --tolerances 1e-2,1e-3,1e-4
+
+``--tolerances`` adds a rung per ``time_tolerance`` (error-controlled time
+steps, docs/time-stepping.md) on the discretisation of the ladder's rung
+``--tolerance-rung`` (default: its first), the mesh rungs kept: the report
+then reads as tolerance against wall time, each tolerance's quantities
+beside the next tighter one's with both wall times.  ``--rungs`` runs the
+rungs it names only (e.g. ``--rungs "k2 h4 s80,tol0.01,tol0.001"``).
 """
 
 from __future__ import annotations
 
 import csv
+import dataclasses
 import math
 import sys
 import time
 from pathlib import Path
 
 from workbench.jsontext import dumps
+from workbench.quantities import format_number as _fmt
 
 from . import common
 
@@ -33,6 +44,12 @@ def main(argv=None, prog=None) -> int:
     common.add_out(p, __file__)
     p.add_argument("--threads", type=int, default=None,
                    help="threads per run (default: all cores)")
+    p.add_argument("--tolerances", default="", metavar="T1,T2,...",
+                   help="time_tolerance rungs to add (numbers > 0)")
+    p.add_argument("--tolerance-rung", default=None, metavar="LABEL",
+                   help="the ladder rung whose discretisation they use (default: the first)")
+    p.add_argument("--rungs", default="", metavar="LABEL,...",
+                   help="run these rungs only (default: all, the tolerance rungs included)")
     args = p.parse_args(argv)
     return common.run(lambda: _main(args), args.log_level)
 
@@ -48,6 +65,16 @@ def _main(args) -> int:
     if scene.ladder is None:
         raise InputError("scene", args.scene, "a scene with an accuracy ladder")
     spec = scene.ladder(parse_sets(args.set))
+    tolerances = lad.tolerance_rungs(spec, _numbers(args.tolerances), args.tolerance_rung) \
+        if args.tolerances or args.tolerance_rung else ()
+    spec = dataclasses.replace(spec, rungs=(*spec.rungs, *tolerances))
+    if args.rungs:
+        wanted = [w.strip() for w in args.rungs.split(",") if w.strip()]
+        labels = [label for label, _ in spec.rungs]
+        for w in wanted:
+            if w not in labels:
+                raise InputError("--rungs", w, "rungs of the ladder: " + ", ".join(labels))
+        spec = dataclasses.replace(spec, rungs=tuple(r for r in spec.rungs if r[0] in wanted))
     for _, values in spec.rungs:  # reject a bad ladder before anything runs
         scene.make_config({**spec.base, **values})
 
@@ -77,8 +104,11 @@ def _main(args) -> int:
             w.writerow([r.label, r.ndof, f"{r.wall_time_s:.3f}", r.status]
                        + [r.quantities.get(q) for q in spec.quantities]
                        + [r.errors.get(q) for q in spec.quantities] + [r.failure])
+    changes = lad.tolerance_changes(rungs, spec.quantities)
     doc = analysis.to_dict()
     doc.update(scene=scene.name, base=dict(spec.base), study_wall_time_s=total)
+    if tolerances:
+        doc["tolerances"] = changes
     Path(f"{stem}.json").write_text(dumps(doc, indent=1, default=str))
     lad.plot(analysis, spec.quantities, f"{stem}.png",
              title=f"{scene.name} {' '.join(f'{k}={v}' for k, v in spec.base.items())}")
@@ -95,8 +125,28 @@ def _main(args) -> int:
               + ", ".join(f"{q} {v:.2f}" if v is not None else f"{q} -"
                           for q, v in analysis.orders.items()))
     print("Pareto front: " + "; ".join(f"{q}: {', '.join(v)}" for q, v in analysis.pareto.items()))
+    if changes:
+        print("\ntime tolerance against wall time; change against the next tighter tolerance")
+        for c in changes:
+            diff = " ".join(f"{q} {_fmt(c['quantities'][q])}"
+                            + (f" ({100 * c['change'][q]:.3g} %)" if c["change"].get(q)
+                               is not None else "") for q in spec.quantities)
+            against = (f" against {c['tighter']} ({c['tighter_wall_time_s']:.1f} s)"
+                       if c["tighter"] else "")
+            print(f"  {c['label']:<8} {c['status']:<10} {c['wall_time_s']:8.1f} s  {diff}"
+                  f"{against}")
     print(f"written: {stem}.csv, .json, .png")
     return 0
+
+
+def _numbers(text: str) -> list[float]:
+    """The comma-separated numbers of ``--tolerances``."""
+    from workbench.errors import InputError
+
+    try:
+        return [float(t) for t in text.split(",") if t.strip()]
+    except ValueError:
+        raise InputError("--tolerances", text, "comma-separated numbers > 0") from None
 
 
 if __name__ == "__main__":

@@ -64,3 +64,34 @@ def test_the_plot_leaves_the_backend_as_it_is(tmp_path):
     finally:
         matplotlib.use(before)
     assert (tmp_path / "p.png").stat().st_size > 1000
+
+
+def test_tolerance_rungs_take_a_mesh_rungs_values_loosest_first():
+    from workbench.errors import InputError
+    from workbench.ladder import LadderSpec, tolerance_rungs
+
+    spec = LadderSpec(base={"dim": 2}, rungs=(("h4", {"body_h": 0.004}), ("h2", {"body_h": 0.002})),
+                      quantities=("q",))
+    assert tolerance_rungs(spec, [1e-3, 1e-2]) == (
+        ("tol0.01", {"body_h": 0.004, "time_tolerance": 0.01}),
+        ("tol0.001", {"body_h": 0.004, "time_tolerance": 0.001}))
+    assert tolerance_rungs(spec, [1e-3], on="h2")[0][1]["body_h"] == 0.002
+    with pytest.raises(InputError, match="'h8'.*h4, h2"):
+        tolerance_rungs(spec, [1e-3], on="h8")
+    with pytest.raises(InputError, match="-0.1.*'--tolerances'"):
+        tolerance_rungs(spec, [-0.1])
+
+
+def test_each_tolerance_is_compared_with_the_next_tighter_one():
+    from workbench.ladder import tolerance_changes
+
+    rungs = [Rung("h4", {}, {"q": 1.0}, 1.0, 100, "succeeded"),
+             Rung("tol0.01", {"time_tolerance": 1e-2}, {"q": 1.10}, 2.0, 100, "succeeded"),
+             Rung("tol0.001", {"time_tolerance": 1e-3}, {"q": 1.0}, 5.0, 100, "succeeded"),
+             Rung("tol0.0001", {"time_tolerance": 1e-4}, {}, 9.0, 100, "failed")]
+    rows = tolerance_changes(rungs, ("q",))
+    assert [r["label"] for r in rows] == ["tol0.01", "tol0.001", "tol0.0001"]
+    assert rows[0]["tighter"] == "tol0.001" and rows[0]["tighter_wall_time_s"] == 5.0
+    assert rows[0]["change"]["q"] == pytest.approx(0.10)
+    assert rows[1]["change"]["q"] is None  # the tighter rung failed: nothing to compare
+    assert rows[2]["tighter"] is None and rows[2]["change"] == {}

@@ -48,3 +48,19 @@ def test_the_study_is_named_as_invoked(study, capsys):
     with pytest.raises(SystemExit):
         module.main(["--help"], prog=f"fsi-workbench study {study}")
     assert capsys.readouterr().out.startswith(f"usage: fsi-workbench study {study}")
+
+
+@pytest.mark.parametrize("argv, named", [
+    (["--tolerances", "1e-3,x"], "'--tolerances'"),
+    (["--tolerances", "0"], "'--tolerances'"),
+    (["--tolerances", "1e-3", "--tolerance-rung", "k9"], "'--tolerance-rung'"),
+    (["--rungs", "k9"], "'--rungs'")])
+def test_the_accuracy_studys_tolerance_ladder_refuses_bad_input(argv, named, tmp_path, capsys,
+                                                                monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    from studies import accuracy
+
+    assert accuracy.main(["robotic_fish", *argv]) == 2
+    err = capsys.readouterr().err
+    assert named in err and "Traceback" not in err
+    assert not any(tmp_path.iterdir())

@@ -96,6 +96,55 @@ def run_ladder(scene, base: Mapping[str, Any], rungs: Iterable[tuple[str, Mappin
     return out
 
 
+#: The label of a time-tolerance rung (:func:`tolerance_rungs`).
+TOLERANCE_LABEL = "tol{:g}"
+
+
+def tolerance_rungs(spec: LadderSpec, tolerances: Iterable[float],
+                    on: str | None = None) -> tuple[tuple[str, dict[str, Any]], ...]:
+    """Rungs ``tol<t>`` at each ``time_tolerance`` ``t`` on the values of the ladder's rung
+    ``on`` (default: its first, the coarsest), loosest first.
+
+    Raises :class:`~workbench.errors.InputError` for a rung ``on`` the ladder lacks or a
+    tolerance that is not a number > 0.
+    """
+    from .errors import InputError
+
+    by_label = dict(spec.rungs)
+    label = spec.rungs[0][0] if on is None else on
+    if label not in by_label:
+        raise InputError("--tolerance-rung", on, "one of the ladder's rungs: "
+                         + ", ".join(by_label))
+    tols = list(tolerances)
+    for t in tols:
+        if not (isinstance(t, (int, float)) and math.isfinite(t) and t > 0):
+            raise InputError("--tolerances", t, "time tolerances > 0")
+    return tuple((TOLERANCE_LABEL.format(t), {**by_label[label], "time_tolerance": float(t)})
+                 for t in sorted(set(tols), reverse=True))
+
+
+def tolerance_changes(rungs: list[Rung], quantities: Iterable[str]) -> list[dict[str, Any]]:
+    """Each time-tolerance rung (loosest first) with its wall time and, against the rung
+    at the next tighter tolerance, that rung's wall time and the relative change of
+    every quantity (None where either has none)."""
+    quantities = list(quantities)
+    tol = sorted((r for r in rungs if r.params.get("time_tolerance")),
+                 key=lambda r: -r.params["time_tolerance"])
+    out = []
+    for r, tighter in zip(tol, [*tol[1:], None], strict=True):
+        row = {"label": r.label, "time_tolerance": r.params["time_tolerance"],
+               "status": r.status, "wall_time_s": r.wall_time_s,
+               "quantities": {q: r.quantities.get(q) for q in quantities},
+               "tighter": None, "tighter_wall_time_s": None, "change": {}}
+        if tighter is not None:
+            row.update(tighter=tighter.label, tighter_wall_time_s=tighter.wall_time_s)
+            for q in quantities:
+                change = relative_error(r.quantities.get(q), tighter.quantities.get(q))
+                row["change"][q] = change if math.isfinite(change) else None
+        out.append(row)
+    return out
+
+
 @dataclass
 class Analysis:
     """Errors, observed orders and Pareto fronts of a ladder."""
