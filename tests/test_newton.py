@@ -82,6 +82,49 @@ def test_a_refresh_refactorises_the_kept_pattern_exactly(solver):
     assert stats.residuals[-1] <= 1e-8 * stats.residuals[0]
 
 
+def test_a_3d_jacobian_is_ordered_by_nested_dissection_and_solved_to_round_off():
+    """In 3D PARDISO factorises with METIS's ordering (linalg.ORDERINGS), in 2D with its
+    own; either way the correction solves the Jacobian to round-off."""
+    from netgen.csg import unit_cube
+
+    from workbench.linalg import solver_available
+
+    if not solver_available("pardiso"):
+        pytest.skip("pardiso is not available here")
+    for mesh, ordering in ((Mesh(unit_cube.GenerateMesh(maxh=0.25)), "metis"),
+                           (Mesh(unit_square.GenerateMesh(maxh=0.1)), None)):
+        V = H1(mesh, order=2, dirichlet=".*")
+        u, v = V.TnT()
+        a = BilinearForm(V)
+        a += (grad(u) * grad(v) + 50 * u**3 * v + 5 * grad(u)[0] * u * v) * dx
+        f = LinearForm(V)
+        f += -v * dx
+        f.Assemble()
+        gf = GridFunction(V)
+        newton = Newton(a, f, gf, V.FreeDofs(), "pardiso")
+        newton.factorize()
+        assert a.mat.inverse_flags.ToDict().get("ordering") == ordering
+        stats = newton.solve()
+        assert stats.residuals[-1] <= 1e-8 * stats.residuals[0]
+
+
+def test_the_ordering_variable_chooses_pardisos_ordering_and_rejects_others(monkeypatch):
+    from workbench import linalg
+
+    if not linalg.solver_available("pardiso"):
+        pytest.skip("pardiso is not available here")
+    mesh = Mesh(unit_square.GenerateMesh(maxh=0.2))
+    V = H1(mesh, order=2, dirichlet=".*")
+    u, v = V.TnT()
+    a = BilinearForm(grad(u) * grad(v) * dx).Assemble()
+    monkeypatch.setenv(linalg.ORDERING_VARIABLE, "metis")
+    linalg.factorize(a.mat, V.FreeDofs(), "pardiso", dim=2)
+    assert a.mat.inverse_flags.ToDict()["ordering"] == "metis"
+    monkeypatch.setenv(linalg.ORDERING_VARIABLE, "amd")
+    with pytest.raises(InputError, match="'amd' for parameter 'FSI_WORKBENCH_ORDERING'.*minimum_degree"):
+        linalg.factorize(a.mat, V.FreeDofs(), "pardiso", dim=2)
+
+
 @pytest.mark.parametrize("solver", ["umfpack", "pardiso"])
 def test_the_mesh_extension_part_of_a_coupled_correction_is_solved(monkeypatch, solver):
     """The fish's first Newton correction, coupled, coarse mesh: the extension rows

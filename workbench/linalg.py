@@ -24,6 +24,17 @@ PREFERENCE = ("pardiso", "umfpack")
 #: itself, and only there (:meth:`workbench.newton.Newton.apply_inverse`).
 SOLVER_FLAGS = {"pardiso": {"refinement": 0}}
 
+#: Fill-reducing ordering by mesh dimension, where it differs from the solver's own.
+#: PARDISO's (as NGSolve sets it) is minimum degree; METIS's nested dissection fills
+#: less in 3D: the 3D fish's numeric refactorisation (55 265 unknowns, 17.8 million
+#: entries) takes about 14 s against 29 s, its solves the same.  In 2D neither wins on
+#: every scene.  Measured by ``python -m studies.orderings``: docs/performance.md.
+ORDERINGS = {"pardiso": {3: "metis"}}
+#: The environment variable choosing PARDISO's ordering for every dimension instead.
+ORDERING_VARIABLE = "FSI_WORKBENCH_ORDERING"
+#: The orderings it may name.
+PARDISO_ORDERINGS = ("minimum_degree", "metis", "parallel_metis")
+
 
 @functools.cache
 def solver_available(name: str) -> bool:
@@ -42,10 +53,22 @@ def solver_available(name: str) -> bool:
         return False
 
 
-def factorize(mat, freedofs, name: str):
+def factorize(mat, freedofs, name: str, dim: int = 2):
     """The factorisation of ``mat`` on ``freedofs`` by solver ``name``, with its
-    :data:`SOLVER_FLAGS`."""
-    flags = SOLVER_FLAGS.get(name)
+    :data:`SOLVER_FLAGS` and the ordering :data:`ORDERINGS` gives a mesh of dimension
+    ``dim`` (PARDISO: or the one :data:`ORDERING_VARIABLE` names; another value raises
+    :class:`~workbench.errors.InputError`)."""
+    flags = dict(SOLVER_FLAGS.get(name, {}))
+    ordering = ORDERINGS.get(name, {}).get(dim)
+    chosen = os.environ.get(ORDERING_VARIABLE)
+    if chosen and name == "pardiso":
+        if chosen not in PARDISO_ORDERINGS:
+            from .errors import InputError
+
+            raise InputError(ORDERING_VARIABLE, chosen, "one of " + ", ".join(PARDISO_ORDERINGS))
+        ordering = chosen
+    if ordering:
+        flags["ordering"] = ordering
     if flags:
         from pyngcore import Flags
 

@@ -227,7 +227,8 @@ class Newton:
             self._factorization.Update()
         else:
             dofs = self.freedofs if self.coupling is None else self.coupling
-            self._factorization = factorize(mat, dofs, self.solver)
+            self._factorization = factorize(mat, dofs, self.solver,
+                                            self.a.space.mesh.dim)
             self._pattern = (mat, mat.nze)
         self.inv = self._factorization
         self._stale = False
