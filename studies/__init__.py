@@ -11,7 +11,8 @@ import sys
 
 #: the study scripts, by module name
 STUDIES = ("accuracy", "bench", "eel_modes", "eel_sweep", "fish_frequency_sweep",
-           "pneunet_pressurisation_rate", "stability", "step_cost", "validation", "variants")
+           "orderings", "pneunet_pressurisation_rate", "stability", "step_cost", "validation",
+           "variants")
 
 
 def main(argv: list[str] | None = None, prog: str = "fsi-workbench study") -> int:

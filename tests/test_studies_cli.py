@@ -12,6 +12,7 @@ from studies import STUDIES
 ROOT = Path(__file__).resolve().parents[1]
 #: what each study needs besides --set to get as far as reading it
 ARGS = {"accuracy": ["turek_hron"], "bench": ["turek_hron"], "step_cost": ["missing.h5"],
+        "orderings": ["turek_hron"],
         "variants": ["turek_hron", "--variant", "k2:order=2"]}
 #: the studies that take no --set (their cases are fixed): argparse refuses it
 WITHOUT_SET = {"stability", "validation"}
