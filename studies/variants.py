@@ -43,7 +43,7 @@ SOLVER_KEYS = ("ndof", "steps", "newton_iterations_per_step", "factorizations_pe
                "accepted_steps", "newton_iterations_per_accepted_step",
                "factorizations_per_accepted_step",
                "newton_iterations", "factorizations", "refresh_time_s", "wall_time_s",
-               "compile_time_s", "wall_per_step_s")
+               "compile_time_s", "wall_per_step_s", "krylov_products")
 
 
 #: The time steps' own figures (:func:`time_step_work`).

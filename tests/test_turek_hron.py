@@ -35,6 +35,7 @@ def test_every_case_runs_on_the_coarsest_level(case):
     assert res.ndof > 0 and res.wall_time_s > 0
     if not data.steady:
         assert len(res.series["time"]) == 4 and res.metadata["steps"] == 3
+        assert res.metadata["krylov_products"] == 0  # Turek-Hron takes no Krylov steps
 
 
 def test_fields_present_follow_the_physics():

@@ -318,7 +318,8 @@ class SceneRun:
         meta.update(wall_per_step_s=per_step, irreducible_step_s=irreducible,
                     step_cost_ratio=per_step / irreducible,
                     refresh_cost_measured=problem.newton.measured_refresh_cost,
-                    refresh_time_s=problem.newton.seconds_refreshing)
+                    refresh_time_s=problem.newton.seconds_refreshing,
+                    krylov_products=problem.newton.krylov_products)
 
     def _record_with_solver(self, step: int, t: float) -> None:
         self.record(step, t)
