@@ -710,11 +710,14 @@ FINDINGS = {
         "3D and the 2D section agree to 2.7 % (30.69 and 29.87 mm): the section is not the "
         "gap. Table 1 lists a low- and a high-field piezo pair and does not say which drove "
         "the paper's simulation (the default is the high-field pair): with the low-field "
-        "pair the 2D section's amplitude is 0.919 of the high-field one "
-        "(tail_1hz_sine_2d_low_field), which on the 3D value is 28.2 mm, +14 %, inside the "
-        "goal; the 3D run of that reading (fish_1hz_sine_3d_low_field) is still to run. The "
-        "paper names the float on the prototype's top (Sec. 2.3, 3.2; not dimensioned, not "
-        "modelled) as a key cause of its own simulation's +38 %"),
+        "pair the 3D amplitude is 27.51 mm, +11.4 %, inside the goal "
+        "(tail_1hz_sine_3d_low_field; 0.896 of this row's, the 2D section's ratio 0.919). "
+        "The paper names the float on the prototype's top (Sec. 2.3, 3.2; not dimensioned, "
+        "not modelled) as a key cause of its own simulation's +38 %"),
+    "tail_1hz_sine_3d_low_field": (
+        "the other reading of Table 1's piezo pairs, run in full: the goal is met with the "
+        "low-field pair (+11.4 %) and not with the high-field one (tail_1hz_sine_3d, "
+        "+24.3 %); the paper does not say which its simulation used"),
     "tail_1hz_sine_2d_low_field": (
         "the other reading of Table 1: 27.46 mm against 29.87 mm with the high-field pair "
         "(ratio 0.919; d33 alone would give 0.870, d31 falls more)"),

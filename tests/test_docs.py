@@ -145,6 +145,10 @@ def test_readme_scene_numbers_are_the_validation_studys():
     assert fish, "the fish's row names its 1 Hz tail distance in 3D"
     assert int(fish[1]) == round(100 * _validation_row("robotic_fish",
                                                        "tail_1hz_sine_3d")["difference"])
+    low = re.search(r"\+(\d+) % with its low-field ones", text)
+    assert low, "the fish's row names the other reading of Table 1 too"
+    assert int(low[1]) == round(100 * _validation_row(
+        "robotic_fish", "tail_1hz_sine_3d_low_field")["difference"])
     eel = re.search(r"body wave ([\d.]+) body lengths \(its drive's own: ([\d.]+)\) "
                     r"against the experiment's ([\d.]+)", text)
     assert eel, "the eel's row names its body wave and its drive's"
