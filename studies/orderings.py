@@ -37,6 +37,7 @@ def measure(scene_name: str, values: dict, orderings: list[str], repeats: int = 
 
     from workbench import linalg
     from workbench.parallel import threads
+    from workbench.problem import MonolithicProblem
     from workbench.scene import get_scene
 
     scene = get_scene(scene_name)
@@ -46,8 +47,9 @@ def measure(scene_name: str, values: dict, orderings: list[str], repeats: int = 
     rows = []
     try:
         with threads(threads_n):
-            built = build(config)
-            problem = built[-1] if isinstance(built, tuple) else built
+            built = build(config)  # a problem, or a tuple holding it (mesh, problem, ...)
+            problem = next(b for b in (built if isinstance(built, tuple) else (built,))
+                           if isinstance(b, MonolithicProblem))
             nw = problem.newton
             dofs = nw.freedofs if nw.coupling is None else nw.coupling
             t0 = time.perf_counter()
