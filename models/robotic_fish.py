@@ -590,6 +590,13 @@ def materials(dim: int) -> dict:
 
 
 # ---------------------------------------------------------------- actuation
+#: Sign of ``tail_z`` toward which the drive's positive half-wave (``voltage_a > voltage_b``)
+#: bends the tail: ``mfc_a`` lies on the +z (2D: +y) side of the CFRP plate and lengthens
+#: along its fibres under a positive field (d33 > 0), so the laminate curves toward -z
+#: (measured: the 1 Hz 3D run's first half-cycle, docs/scenes/robotic_fish.md).
+POSITIVE_DRIVE_SIDE = -1
+
+
 def voltages(config: Config, t):
     """(V_a, V_b) at time t: an NGSolve Parameter/CF gives CFs, a float gives floats."""
     c = config

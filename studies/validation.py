@@ -243,19 +243,89 @@ def last_cycle_change(frequency_key: str = "frequency") -> Measure:
     return measure
 
 
-def peak_phase_time(res, params) -> float | None:
-    """Time after the start of its cycle at which the tail is furthest out (+z) in the last
-    full drive cycle (the paper's 'time of maximum deformation' within a cycle)."""
+def _last_drive_cycle(res):
+    """The series of the last full drive cycle: (time, tail_z turned to the side the drive's
+    positive half-wave bends it, the drive voltage_a - voltage_b, its period, the cycle's
+    start, the window's mask), or None where the run has no full cycle."""
+    from models.robotic_fish import POSITIVE_DRIVE_SIDE
+
     f = float(res.params.get("frequency"))
     t, z = np.asarray(res.series.get("time", [])), np.asarray(res.series.get("tail_z", []))
-    if len(t) < 2:
+    if len(t) < 3:
         return None
     T = 1.0 / f
     k = int(np.floor(t[-1] / T + 1e-9)) - 1
     win = (t >= k * T - 1e-9 * T) & (t <= (k + 1) * T + 1e-9 * T)
-    if k < 0 or win.sum() < 2:
+    if k < 0 or win.sum() < 3:
         return None
-    return float(t[win][int(np.argmax(z[win]))] - k * T)
+    drive = (np.asarray(res.series.get("voltage_a", np.zeros_like(t)))
+             - np.asarray(res.series.get("voltage_b", np.zeros_like(t))))
+    return t, POSITIVE_DRIVE_SIDE * z, drive, T, k * T, win
+
+
+def _peak(t, q, i: int) -> tuple[float, float]:
+    """Time and value of the parabola through the samples i-1, i, i+1 at its vertex
+    (the sample itself at either end of the series)."""
+    if i <= 0 or i >= len(t) - 1:
+        return float(t[i]), float(q[i])
+    (t0, t1, t2), (q0, q1, q2) = t[i - 1:i + 2], q[i - 1:i + 2]
+    # Lagrange parabola's derivative set to zero (unequal steps allowed)
+    d01, d12 = (q1 - q0) / (t1 - t0), (q2 - q1) / (t2 - t1)
+    curv = (d12 - d01) / (t2 - t0)
+    if curv >= 0:
+        return float(t1), float(q1)
+    tv = 0.5 * (t0 + t1) - d01 / (2 * curv)
+    tv = min(max(tv, t0), t2)
+    return float(tv), float(q0 + d01 * (tv - t0) + curv * (tv - t0) * (tv - t1))
+
+
+def peak_phase_time(res, params) -> float | None:
+    """Time after the start of the last full drive cycle at which the tail is furthest
+    toward the side the drive's positive half-wave bends it (reading 'times from the
+    drive's cycle start' of the paper's 'time of maximum deformation'); the vertex of the
+    parabola through the largest sample and its neighbours."""
+    cyc = _last_drive_cycle(res)
+    if cyc is None:
+        return None
+    t, q, _, _, start, win = cyc
+    i = int(np.flatnonzero(win)[np.argmax(q[win])])
+    return _peak(t, q, i)[0] - start
+
+
+def rise_time(res, params) -> float | None:
+    """Time the tail takes in the last full drive cycle from its rest position (z = 0,
+    crossed toward the drive's positive side) to its largest excursion on that side
+    (reading 'times from the tail's rest position' of the paper's quarter cycle)."""
+    cyc = _last_drive_cycle(res)
+    if cyc is None:
+        return None
+    t, q, _, _, _, win = cyc
+    i = int(np.flatnonzero(win)[np.argmax(q[win])])
+    j = i
+    while j > 0 and q[j - 1] > 0:
+        j -= 1
+    if j == 0:
+        return None  # the tail never crossed its rest position before the excursion
+    crossing = t[j - 1] + (0 - q[j - 1]) / (q[j] - q[j - 1]) * (t[j] - t[j - 1])
+    return _peak(t, q, i)[0] - float(crossing)
+
+
+def drive_lag(res, params) -> float | None:
+    """Phase (degrees, 0-360) by which the fundamental of the tail's excursion toward the
+    drive's positive side lags the drive's fundamental over the last full cycle: 0 for a
+    tail that follows the drive quasi-statically."""
+    cyc = _last_drive_cycle(res)
+    if cyc is None:
+        return None
+    t, q, drive, T, _, win = cyc
+    w = 2 * np.pi / T
+
+    def phase(y):
+        c = np.trapezoid(y[win] * np.cos(w * t[win]), t[win])
+        s = np.trapezoid(y[win] * np.sin(w * t[win]), t[win])
+        return np.arctan2(c, s)
+
+    return float(np.degrees(phase(drive) - phase(q)) % 360.0)
 
 
 # ------------------------------------------------------------------ rows
@@ -389,8 +459,14 @@ FISH_ROWS = (
         "head fixed, FC-3283, -500..+1500 V at 3 Hz", evidence=_STEADY),
     Row("peak_time_3hz_sine_3d", "time of the largest deformation in a cycle, 3 Hz",
         "fish_3hz_sine_3d", peak_phase_time, "s", 1.0, {"simulation": 0.0845},
-        "Sec. 3.2, text on Fig. 14", "3 Hz, from the start of the drive cycle",
-        compare="simulation"),
+        "Sec. 3.2, text on Fig. 14", "3 Hz; reading: times from the start of the drive "
+        "cycle, the deformation the drive's positive half-wave makes",
+        compare="simulation", evidence={"drive_lag_deg": drive_lag}),
+    Row("rise_time_3hz_sine_3d", "time of the largest deformation in a cycle, 3 Hz, "
+        "from the tail's rest position", "fish_3hz_sine_3d", rise_time, "s", 1.0,
+        {"simulation": 0.0845}, "Sec. 3.2, text on Fig. 14 ('a quarter of one cycle')",
+        "3 Hz; reading: times from the tail's passage through its rest position",
+        compare="simulation", evidence={"drive_lag_deg": drive_lag}),
     Row("tail_1hz_sine_2d", "tail-end amplitude at 1 Hz, sine (2D section)",
         "fish_1hz_sine_2d", quantity("tail_amplitude"), "mm", 1e3, _TAIL_1HZ, _TAIL_WHERE,
         _TAIL_COND + "; here the 2D section", evidence=_STEADY),
@@ -714,6 +790,15 @@ FINDINGS = {
         "(tail_1hz_sine_3d_low_field; 0.896 of this row's, the 2D section's ratio 0.919). "
         "The paper names the float on the prototype's top (Sec. 2.3, 3.2; not dimensioned, "
         "not modelled) as a key cause of its own simulation's +38 %"),
+    **dict.fromkeys(
+        ["peak_time_3hz_sine_3d", "rise_time_3hz_sine_3d"],
+        "the paper's times (0.005 to 0.0845 s over 'a quarter of one cycle') do not say "
+        "from what they count, so both readings are reported. From the tail's rest "
+        "position the quarter cycle takes 0.080 s here (a sinusoid's is 0.0833 s). From "
+        "the drive's cycle start, the paper's value would mean its tail followed the "
+        "drive in phase; here it lags the drive by 151 degrees at 3 Hz and 71 at 1 Hz "
+        "(drive_lag_deg: past 90 degrees, 3 Hz lies above the tail's first resonance in the "
+        "dense FC-3283), so its peak comes 0.22 s into the cycle"),
     "tail_1hz_sine_3d_low_field": (
         "the other reading of Table 1's piezo pairs, run in full: the goal is met with the "
         "low-field pair (+11.4 %) and not with the high-field one (tail_1hz_sine_3d, "

@@ -44,8 +44,28 @@ def test_cycle_amplitudes_and_last_cycle_change_on_a_known_series():
     a = v.cycle_amplitudes(res, 1.0)
     assert a == pytest.approx([1.0, 2.0, 2.1], rel=1e-3)
     assert v.last_cycle_change()(res, {}) == pytest.approx(0.1 / 2.1, rel=1e-3)
-    # the tail is furthest out a quarter period into the last cycle
-    assert v.peak_phase_time(res, {}) == pytest.approx(0.25, abs=0.01)
+
+
+def test_peak_time_rise_time_and_drive_lag_on_a_known_series():
+    from models.robotic_fish import POSITIVE_DRIVE_SIDE
+
+    f, lag = 3.0, np.radians(150.0)
+    t = np.linspace(0.0, 2.0, 241)  # 40 samples per cycle, as the 3 Hz case
+    w = 2 * np.pi * f
+    res = Result(scene="robotic_fish", params={"frequency": f},
+                 series={"time": t, "voltage_a": 500 + 1000 * np.sin(w * t),
+                         "voltage_b": 500 - 1000 * np.sin(w * t),
+                         "tail_z": POSITIVE_DRIVE_SIDE * 0.01 * np.sin(w * t - lag)})
+    T = 1 / f
+    assert v.drive_lag(res, {}) == pytest.approx(150.0, abs=0.5)
+    # the peak a quarter period and the lag after the cycle start, found between samples
+    assert v.peak_phase_time(res, {}) == pytest.approx(T / 4 + lag / w, abs=2e-4)
+    assert v.rise_time(res, {}) == pytest.approx(T / 4, abs=5e-4)
+    # a tail that follows the drive: no lag, the peak a quarter period into the cycle
+    res.series["tail_z"] = POSITIVE_DRIVE_SIDE * 0.01 * np.sin(w * t)
+    assert v.drive_lag(res, {}) == pytest.approx(0.0, abs=0.5) or \
+        v.drive_lag(res, {}) == pytest.approx(360.0, abs=0.5)
+    assert v.peak_phase_time(res, {}) == pytest.approx(T / 4, abs=2e-4)
 
 
 def test_row_report_difference_and_goal():
