@@ -10,7 +10,9 @@ vertical (body height); z lateral (the direction of the tail's beat).
 
 * ``dim=3``: the laminate layers as thin solids of the planform (body height
   tapering from the head to the peduncle, then the caudal fin), in the
-  590 x 133 x 440 mm tank, open (zero pressure, do-nothing) on top.
+  590 x 133 x 440 mm tank, open (zero pressure, do-nothing) on top; where
+  the water flows in through the opening, the directional do-nothing term
+  (``BoundaryConditions.backflow``) takes out the energy the inflow brings.
 * ``dim=2``: the section in the plane of motion (x, z): the laminate as a 2D
   strip of the summed layer thicknesses (a plate in cylindrical bending) in
   the 590 x 440 mm tank section.  Forces per metre of depth are multiplied by
@@ -672,9 +674,11 @@ def build(config: Config):
     if config.fluid:
         fluid = FluidModel(rho=RHO_FLUID, nu=MU_FLUID / RHO_FLUID,
                            smagorinsky=config.smagorinsky)
+        # the opening's backflow term: without it, the 2D square drive's jets feed a
+        # circulation in through the opening until the run fails (docs/scenes/robotic_fish.md)
         bcs = BoundaryConditions(velocity_dirichlet="wall|clamp",
                                  displacement_dirichlet="wall|opening|clamp",
-                                 forces={"fish": "interface|clamp"})
+                                 forces={"fish": "interface|clamp"}, backflow="opening")
     else:
         bcs = BoundaryConditions(velocity_dirichlet="clamp", displacement_dirichlet="clamp")
     newton = NewtonSettings.from_config(config)

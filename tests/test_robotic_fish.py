@@ -132,6 +132,20 @@ def test_3d_tank_mesh_is_extruded_prisms_with_the_laminate_volumes():
     assert top == pytest.approx(rf.TANK[0] * rf.TANK[2], rel=1e-12)
 
 
+def test_the_opening_carries_the_backflow_term(monkeypatch):
+    """The directional do-nothing term sits on the tank's whole opening (2D: the side
+    behind the tail): a regex that missed it would leave the inflow's energy unbounded."""
+    from ngsolve import BND, CoefficientFunction, Integrate
+
+    monkeypatch.setenv("FSI_WORKBENCH_COMPILE", "off")  # built, never solved
+    config = make_config(rf.Config, {"dim": 2, "order": 2, "body_h": 0.02, "far_h": 0.2})
+    mesh, problem = rf.build(config)
+    assert problem.bcs.backflow == "opening"
+    side = Integrate(CoefficientFunction(1.0), mesh, BND,
+                     definedon=mesh.Boundaries(problem.bcs.backflow))
+    assert side == pytest.approx(rf.TANK[2], rel=1e-9)
+
+
 @pytest.mark.slow
 def test_3d_fsi_scene_builds_and_takes_a_step():
     config = make_config(rf.Config, {"dim": 3, "order": 2, "frequency": 10.0,
