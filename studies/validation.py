@@ -770,16 +770,19 @@ FINDINGS = {
         "and two cycles (fluid_modes < 0: tail to head), so it is read on the midline"),
     "tail_1hz_sine_2d": "2D section: a plate in cylindrical bending of the planform's mean "
                         "height; the 3D cases carry the comparison",
-    "tail_1hz_square_2d": "the square drive swinging over 5 ms: the driven cycles swing about "
-                          "1.3 times as far as the sine's (the square's fundamental is 4/pi "
-                          "of it), the fifth cycle grows, and Newton fails in it after many "
-                          "halved attempts (failed_steps); not steady, no amplitude",
+    "tail_1hz_square_2d": (
+        "run before the opening's backflow term: the fifth cycle grows and Newton fails in "
+        "it, the breakdown measured on the Hu-Washizu run (tail_1hz_square_2d_hu_washizu): "
+        "water drawn in through the do-nothing opening"),
     "tail_1hz_square_2d_hu_washizu": (
-        "cycles 2-5 swing 40.6, 37.2, 39.1, 40.4 mm (about 1.3 times the sine's; 3 % last "
-        "change); at the sixth cycle's first switch (t = 5.0 s) the tail overshoots to 75 "
-        "mm, at 5.25 s to 112 mm, the fluid cells at the tail tip fold (det F 0.15) and "
-        "Newton fails at 5.278 s; the displacement form failed the same way a cycle "
-        "earlier: a late breakdown at a switch, not a growing response. Cause not yet found"),
+        "39.05 mm, 1.31 times the sine's 29.87 mm (the square's fundamental is 4/pi of "
+        "the sine), last cycle's change 0.36 %; 2D, like the sine's +20.9 %. Without the "
+        "opening's backflow term the same run failed at 5.278 s: its kinetic energy grew "
+        "e-fold every 0.1 s from 4.5 s (0.05 to 358 J/m) while the tail swung 40 mm, "
+        "with 20 m/s of water flowing in through the lower part of the do-nothing opening "
+        "(the energy it carried in, 7.7e5 W/m, is what the directional term takes out); "
+        "with the term the kinetic energy stays below 0.055 J/m. 98 of the 240 steps are "
+        "halved at the switches (failed_steps)"),
     "tail_1hz_sine_2d_hu_washizu": "the same run in the displacement form gives 29.88 mm "
                                    "(tail_1hz_sine_2d): the form is not the gap",
     "tail_1hz_sine_3d": (
