@@ -130,6 +130,12 @@ def test_3d_tank_mesh_is_extruded_prisms_with_the_laminate_volumes():
     assert clamp > 0 and xn == pytest.approx(-clamp)  # the head's front face, facing -x
     top = Integrate(one, mesh, BND, definedon=mesh.Boundaries("opening"))
     assert top == pytest.approx(rf.TANK[0] * rf.TANK[2], rel=1e-12)
+    # the opening's quadrilateral faces get their normal out of the water (the backflow term)
+    from workbench.kinematics import outward_normal
+
+    N = outward_normal(mesh, "opening", "fluid")
+    assert Integrate(N[1], mesh, BND, definedon=mesh.Boundaries("opening")) == \
+        pytest.approx(top, rel=1e-12)
 
 
 def test_the_opening_carries_the_backflow_term(monkeypatch):

@@ -116,8 +116,9 @@ def outward_normal(mesh, boundaries: str, materials: str):
     )
 
     dim = mesh.dim
-    et = ET.SEGM if dim == 2 else ET.TRIG
-    pts = mesh.MapToAllElements({et: IntegrationRule(et, 1)}, BND)  # one per element
+    kinds = (ET.SEGM,) if dim == 2 else (ET.TRIG, ET.QUAD)  # 3D: faces of tets and prisms
+    # one point per boundary element, in element order
+    pts = mesh.MapToAllElements({et: IntegrationRule(et, 1) for et in kinds}, BND)
     X = np.asarray(CoefficientFunction((x, y, z)[:dim])(pts)).reshape(-1, dim)
     n = np.asarray(specialcf.normal(dim)(pts)).reshape(-1, dim)
     mask = np.asarray(mesh.BoundaryCF({boundaries: 1.0}, default=0.0)(pts)).ravel() > 0.5
