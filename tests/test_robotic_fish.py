@@ -157,7 +157,7 @@ def test_3d_fsi_scene_builds_and_takes_a_step():
     config = make_config(rf.Config, {"dim": 3, "order": 2, "frequency": 10.0,
                                      "body_h": 0.03, "far_h": 0.2})
     mesh, problem = rf.build(config)
-    assert problem.fields == ["v", "p", "d"]
+    assert problem.fields == ["v", "p", "d", "E", "S"]  # the Hu-Washizu solid (the default)
     dt = config.time_step
     problem.begin_step(dt, dt, 0.5 + dt)
     problem.solve_current(1)
