@@ -760,7 +760,14 @@ FINDINGS = {
         "the water's share of the load four times the default's (E through the calibration, "
         "the same static shape, Sec. 2.3): the wave does not shorten, 1.10 against the coarse "
         "default's 1.01 at nearly the same tail amplitude; a sensitivity study, not a fit: "
-        "the default stays 40 N. The 2.5 N rung was not run: the first moved away from 0.63"),
+        "the default stays 40 N; at 2.5 N (sixteen times the share) the wave grows longer "
+        "still, 1.31 (wavelength_screen_coarse_force2_5)"),
+    "wavelength_screen_coarse_force2_5": (
+        "the water's share sixteen times the default's (E = 6.7 MPa through the "
+        "calibration): the wave lengthens again, 1.31 (cycle 4: 1.26, fluid field 1.69) "
+        "against 1.10 at 10 N and 1.01 at 40 N, and the tail swings 36 mm against 22-23 mm: "
+        "a softer body in more water moves away from 0.63, not toward it. Its wall time "
+        "includes 30 min with the run paused for another"),
     "wavelength_screen_coarse_lag3": (
         "the other reading of Fig. 5 (drive 0.50): the body does not follow it, 1.39 over "
         "cycles 3-4 (1.06 from cycle 4, 1.59 fluid field) against the default's 1.01"),
