@@ -140,6 +140,7 @@ class Config:
     extension: str = wp.extension_param(doc="mesh extension operator in the air "
                                         "(docs/parameters.md)")
     smagorinsky: float = wp.smagorinsky_param()
+    eddy_viscosity: str = wp.eddy_viscosity_param()
     time_scheme: str = wp.time_scheme_param("implicit_euler", "time discretisation "
                                             "(docs/parameters.md)")
     theta_shift: float = wp.theta_shift_param(doc="c of the shifted Crank-Nicolson scheme")
@@ -697,7 +698,8 @@ def build_problem(config: Config, mesh, steady: bool = False, air_as_solid: bool
     fluid = None
     if config.model == "fsi" and not air_as_solid:
         fluid = FluidModel(rho=RHO_AIR, nu=MU_AIR / RHO_AIR, region="air",
-                           smagorinsky=config.smagorinsky)
+                           smagorinsky=config.smagorinsky,
+                           eddy_viscosity=config.eddy_viscosity)
     fixed = config.clamp_boundaries
     bcs = BoundaryConditions(velocity_dirichlet=fixed, displacement_dirichlet=fixed,
                              backflow="inlet" if fluid is not None else "",

@@ -194,14 +194,14 @@ def test_steady_navier_stokes_fixed_mesh(k, levels):
 
 # --------------------------------------- 2. Navier-Stokes on a moving mesh
 def moving_mesh_run(k, level, *, dt=0.1, t_end=0.2, t0=0.0, scheme="implicit_euler",
-                    mesh_velocity=True, smagorinsky=0.0):
+                    mesh_velocity=True, smagorinsky=0.0, eddy_viscosity="explicit"):
     """ALE run from the exact state at t0 on the mesh moving with d = t D_RATE.
 
     Returns (problem, errors at the final time).
     """
     mesh = unit_square(level, "fluid")
     fluid = FluidModel(RHO, NU, body_force=lambda t: fluid_forcing(t, mesh_velocity),
-                       smagorinsky=smagorinsky)
+                       smagorinsky=smagorinsky, eddy_viscosity=eddy_viscosity)
     problem = MonolithicProblem(mesh, order=k, fluid=fluid, bcs=fluid_bcs(),
                                 mesh_motion=lambda t: t * D_RATE)
     problem.time.Set(t0)
@@ -254,20 +254,24 @@ def test_crank_nicolson_consistent_on_moving_mesh(scheme):
         assert e < 1.2 * spatial
 
 
-def test_smagorinsky_eddy_viscosity_vanishes_under_refinement():
+@pytest.mark.parametrize("eddy_viscosity", ["explicit", "implicit"])
+def test_smagorinsky_eddy_viscosity_vanishes_under_refinement(eddy_viscosity):
     """The eddy viscosity (C_s h)^2 |S| perturbs the solution by O(h^2): the distance of
     the run with C_s = 0.2 to the run without falls at an observed order approaching 2
-    (measured 1.60, 1.89, 1.97 over levels 0-3), so the model is consistent and
-    only acts where the mesh is coarse."""
+    (explicit: measured 1.60, 1.89, 1.97 over levels 0-3), so the model is consistent and
+    only acts where the mesh is coarse; taken from the new level (implicit) as well."""
     gaps = []
     for level in (0, 1, 2):
         plain, _ = moving_mesh_run(2, level, dt=0.05, scheme="crank_nicolson")
-        eddy, _ = moving_mesh_run(2, level, dt=0.05, scheme="crank_nicolson", smagorinsky=0.2)
-        assert eddy.gfu_star is not None and plain.gfu_star is None
+        eddy, _ = moving_mesh_run(2, level, dt=0.05, scheme="crank_nicolson", smagorinsky=0.2,
+                                  eddy_viscosity=eddy_viscosity)
+        assert (eddy.gfu_star is not None) == (eddy_viscosity == "explicit")
+        assert plain.gfu_star is None
         diff = plain.component("v") - eddy.component("v")
         gaps.append(math.sqrt(Integrate(InnerProduct(diff, diff), plain.mesh, order=4)))
     rates = [math.log2(gaps[i] / gaps[i + 1]) for i in range(2)]
-    print(f"\nSmagorinsky C_s = 0.2, k=2: |v_eddy - v| {gaps[0]:.3e} {gaps[1]:.3e} "
+    print(f"\nSmagorinsky C_s = 0.2 ({eddy_viscosity}), k=2: |v_eddy - v| {gaps[0]:.3e} "
+          f"{gaps[1]:.3e} "
           f"{gaps[2]:.3e}, orders {rates[0]:.2f} {rates[1]:.2f}")
     assert gaps[0] > 1e-3
     assert rates[1] > 1.7

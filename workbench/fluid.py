@@ -45,6 +45,13 @@ class FluidModel:
         Linear friction coefficient alpha (kg/(m^3 s)): the momentum balance
         gains ``alpha v`` per unit current volume (``alpha J v . w`` per
         reference volume); 0 (the default) assembles nothing.
+    smagorinsky:
+        Smagorinsky constant C_s of the eddy viscosity (C_s h)^2 |S|; 0: none.
+    eddy_viscosity:
+        ``"explicit"`` (default): |S| of the state extrapolated to the new
+        level, known data; ``"implicit"``: |S| of the unknown new level, in
+        the residual and its Jacobian (the old level's terms take the old
+        state's).  At a first step from rest the explicit one is zero.
     """
 
     rho: float
@@ -54,6 +61,20 @@ class FluidModel:
     body_force: object = None
     friction: float = 0.0
     smagorinsky: float = 0.0
+    eddy_viscosity: str = "explicit"
+
+    #: The ways :attr:`eddy_viscosity` may take |S|.
+    EDDY_VISCOSITIES = ("explicit", "implicit")
+
+    def __post_init__(self):
+        if self.eddy_viscosity not in self.EDDY_VISCOSITIES:
+            raise ValueError(f"eddy_viscosity {self.eddy_viscosity!r}: allowed "
+                             f"{', '.join(self.EDDY_VISCOSITIES)}")
+
+    @property
+    def eddy_implicit(self) -> bool:
+        """Whether the eddy viscosity is taken from the unknown new level."""
+        return bool(self.smagorinsky) and self.eddy_viscosity == "implicit"
 
     @property
     def mu(self) -> float:
@@ -62,12 +83,13 @@ class FluidModel:
 
 
 def eddy_viscosity(model: FluidModel, v_star, kin_star):
-    """Smagorinsky eddy viscosity nu_t = (C_s h)^2 sqrt(2 S:S) (m^2/s) from known data.
+    """Smagorinsky eddy viscosity nu_t = (C_s h)^2 sqrt(2 S:S) (m^2/s).
 
-    ``S`` is the symmetric velocity gradient of the state extrapolated to the
-    new level (``v_star`` on the geometry ``kin_star``), ``h`` the cell size of
-    the reference mesh: explicit, so the momentum balance stays as nonlinear
-    as without it, and vanishing as h^2 under refinement.
+    ``S`` is the symmetric velocity gradient of ``v_star`` on the geometry
+    ``kin_star``, ``h`` the cell size of the reference mesh (nu_t vanishes as
+    h^2 under refinement).  Explicit (the default): the state extrapolated to
+    the new level, known data, so the momentum balance stays as nonlinear as
+    without it; implicit: the trial velocity on the trial geometry.
     """
     from ngsolve import Grad, InnerProduct, specialcf, sqrt
 

@@ -257,6 +257,13 @@ def smagorinsky_param() -> Any:
                  "(docs/parameters.md)", min=0.0, max=1.0)
 
 
+def eddy_viscosity_param() -> Any:
+    """The scenes' ``eddy_viscosity`` parameter (``FluidModel.eddy_viscosity``)."""
+    return param("explicit", "", "the Smagorinsky eddy viscosity's |S|: explicit (the state "
+                 "extrapolated to the new level) or implicit (the new level, in Newton's "
+                 "Jacobian) (docs/parameters.md)", choices=("explicit", "implicit"))
+
+
 def vtk_param() -> Any:
     """The scenes' ``vtk`` parameter (``Recorder(vtk=)``)."""
     return param(False, "", "write fields to VTK (.vtu + .pvd) in the output directory")

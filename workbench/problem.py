@@ -248,7 +248,7 @@ class MonolithicProblem:
         self._extrapolated = self.gfu.vec.CreateVector()
         # the state extrapolated to the new level, for the explicit eddy viscosity
         self.gfu_star = (GridFunction(self.X) if fluid is not None and fluid.smagorinsky
-                         and not steady else None)
+                         and not fluid.eddy_implicit and not steady else None)
         self._have_previous = False
         self._extrapolating = self._later = False
         self._step_reference = None  # NewtonSettings.step_reference 'last_level'
