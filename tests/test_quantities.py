@@ -1,6 +1,7 @@
 """Periodic statistics and point values."""
 
 import numpy as np
+import pytest
 
 from workbench.quantities import crossing_frequency, periodic_statistics, relative_error
 
@@ -44,6 +45,22 @@ def test_crossing_frequency_over_a_short_window():
     # the same with a decaying transient at the natural frequency on top
     f = np.sin(2 * np.pi * 5.0 * t) + 0.3 * np.exp(-10 * t) * np.sin(2 * np.pi * 6.2 * t)
     assert abs(crossing_frequency(t, f) - 5.0) < 0.25
+
+
+def test_crossing_frequency_ignores_a_square_drives_ringing_about_the_mean():
+    """A 1 Hz square response with a 3 Hz ringing after each switch crosses its mean 18
+    times in three periods; the hysteresis band counts the six of the fundamental."""
+    t = np.arange(0, 3 + 1e-9, 1 / 40)
+    square = np.sign(np.sin(2 * np.pi * t + 1e-9))
+    f = square.copy()
+    for k in range(6):
+        after = t >= 0.5 * k
+        s = t[after] - 0.5 * k
+        f[after] -= 2.0 * square[after][0] * np.exp(-2 * s) * np.cos(2 * np.pi * 3 * s)
+    g = f - f.mean()
+    assert np.sum(np.signbit(g[:-1]) != np.signbit(g[1:])) == 18
+    assert crossing_frequency(t, f, band=0.0) > 2.5  # every crossing counted
+    assert crossing_frequency(t, f) == pytest.approx(1.0, abs=0.01)
 
 
 def test_crossing_frequency_without_oscillation_is_nan():

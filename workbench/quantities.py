@@ -173,33 +173,47 @@ def periodic_statistics(t, f, min_relative_amplitude: float = 1e-6) -> dict[str,
             "amplitude": float(0.5 * (tail.max() - tail.min())), "frequency": nan}
 
 
-def crossing_frequency(t, f) -> float:
+def crossing_frequency(t, f, band: float = 0.5) -> float:
     """Frequency of ``f(t)`` from the crossings of its mean, for windows of a few periods.
 
     The crossing times of ``f`` through its (trapezoidal) mean over the
-    samples are found by linear interpolation; the frequency is the number of
-    full periods between the first and last upward crossings over their time
-    span, or, with fewer than two upward crossings, half the number of
-    half-periods between the first and last crossing of either sense over
-    theirs.  Unlike :func:`periodic_statistics` it needs no repeating pattern
-    of several periods (its autocorrelation needs lags up to a period within
-    half the window), so it serves the one or two cycles after a ramp.  NaN
-    when ``f`` crosses its mean fewer than twice.
+    samples are found by linear interpolation.  A crossing counts only once
+    ``f`` has gone on past ``band`` times its half range (half the peak to
+    peak) on the other side, and it is the last crossing before that
+    (hysteresis): the wiggles of harmonics about the mean, such as a square
+    drive's overshoot after each switch, add none.  The frequency is the
+    number of full periods between the first and last upward crossings over
+    their time span, or, with fewer than two upward crossings, half the
+    number of half-periods between the first and last crossing of either
+    sense over theirs.  Unlike :func:`periodic_statistics` it needs no
+    repeating pattern of several periods (its autocorrelation needs lags up
+    to a period within half the window), so it serves the one or two cycles
+    after a ramp.  NaN when ``f`` crosses its mean fewer than twice.
     """
     t = np.asarray(t, dtype=float)
     f = np.asarray(f, dtype=float)
     if len(t) < 3 or t[-1] <= t[0]:
         return float("nan")
     g = f - np.trapezoid(f, t) / (t[-1] - t[0])
-    s = np.signbit(g)
-    i = np.where(s[:-1] != s[1:])[0]
-    if len(i) < 2:
+    level = band * 0.5 * (g.max() - g.min())
+    crossings, ups = [], []
+    side, last = 0, None  # the side of the band last left (+1 above, -1 below), the crossing
+    for k in range(len(g)):
+        if k > 0 and np.signbit(g[k - 1]) != np.signbit(g[k]):
+            last = t[k - 1] - g[k - 1] * (t[k] - t[k - 1]) / (g[k] - g[k - 1])
+        now = 1 if g[k] > level else -1 if g[k] < -level else 0
+        if now and now != side:
+            # the first exit counts a crossing before it: the window began on the other side
+            if last is not None:
+                crossings.append(last)
+                if now > 0:
+                    ups.append(last)
+            side, last = now, None
+    if len(crossings) < 2:
         return float("nan")
-    tc = t[i] - g[i] * (t[i + 1] - t[i]) / (g[i + 1] - g[i])
-    up = tc[s[i]]  # from below the mean to above it
-    if len(up) >= 2:
-        return float((len(up) - 1) / (up[-1] - up[0]))
-    return float(0.5 * (len(tc) - 1) / (tc[-1] - tc[0]))
+    if len(ups) >= 2:
+        return float((len(ups) - 1) / (ups[-1] - ups[0]))
+    return float(0.5 * (len(crossings) - 1) / (crossings[-1] - crossings[0]))
 
 
 def _last_period(tmax, vmax, t_end: float, period: float | None):
