@@ -181,7 +181,9 @@ def crossing_frequency(t, f, band: float = 0.5) -> float:
     ``f`` has gone on past ``band`` times its half range (half the peak to
     peak) on the other side, and it is the last crossing before that
     (hysteresis): the wiggles of harmonics about the mean, such as a square
-    drive's overshoot after each switch, add none.  The frequency is the
+    drive's overshoot after each switch, add none.  Where fewer than two
+    crossings get past the band (a drift larger than the oscillation), every
+    crossing counts.  The frequency is the
     number of full periods between the first and last upward crossings over
     their time span, or, with fewer than two upward crossings, half the
     number of half-periods between the first and last crossing of either
@@ -210,7 +212,8 @@ def crossing_frequency(t, f, band: float = 0.5) -> float:
                     ups.append(last)
             side, last = now, None
     if len(crossings) < 2:
-        return float("nan")
+        # a drift larger than the oscillation keeps it inside the band: every crossing counts
+        return float("nan") if band == 0 else crossing_frequency(t, f, band=0.0)
     if len(ups) >= 2:
         return float((len(ups) - 1) / (ups[-1] - ups[0]))
     return float(0.5 * (len(crossings) - 1) / (crossings[-1] - crossings[0]))
