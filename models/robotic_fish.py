@@ -151,9 +151,12 @@ class Config:
     # (docs/scenes/robotic_fish.md, "Why a step needs several factorisations")
     solid_form: str = wp.solid_form_param("hu_washizu")
     smagorinsky: float = wp.smagorinsky_param()
-    newton_step_rtol: float = wp.newton_step_rtol_param(1e-8, "Newton tolerance of later time "
-                                                        "steps, from the extrapolated start "
-                                                        "(docs/parameters.md)")
+    # in the Hu-Washizu form 1e-4 keeps the quantities within 0.1 % at a third fewer Newton
+    # iterations (docs/scenes/robotic_fish.md, "The step tolerance in the Hu-Washizu form")
+    newton_step_rtol: float | None = wp.newton_step_rtol_param(
+        None, "Newton tolerance of later time steps, from the extrapolated start; none: 1e-4 "
+        "in the Hu-Washizu form, 1e-8 in the displacement form (docs/parameters.md)",
+        resolve="newton_step_rtol_in_use")
     newton_secant_pairs: int = wp.secant_pairs_param()
     # in 3D a refresh costs some 60 iterations: Krylov steps on the kept factorisation
     # instead (docs/scenes/robotic_fish.md, "Krylov steps in 3D")
@@ -211,6 +214,13 @@ class Config:
     def body_h_in_use(self) -> float:
         """The element size along the body at level 0 (m): ``body_h``, or the default."""
         return self.body_h or (H_BODY_2D if self.dim == 2 else H_BODY_3D)
+
+    @property
+    def newton_step_rtol_in_use(self) -> float:
+        """``newton_step_rtol``, or 1e-4 (Hu-Washizu form) / 1e-8 (displacement form)."""
+        if self.newton_step_rtol is not None:
+            return self.newton_step_rtol
+        return 1e-4 if self.solid_form == "hu_washizu" else 1e-8
 
     @property
     def newton_krylov_in_use(self) -> int:

@@ -219,3 +219,16 @@ def test_newton_step_reference_reaches_the_newton_settings():
     assert (settings.step_reference, settings.step_rtol) == ("last_level", 1e-4)
     with pytest.raises(InputError):
         make_config(rf.Config, {"newton_step_reference": "end"})
+
+
+def test_the_step_tolerance_follows_the_solid_form_unless_set():
+    from workbench.newton import NewtonSettings
+
+    def step_rtol(values):
+        return NewtonSettings.from_config(make_config(rf.Config, values)).step_rtol
+
+    assert step_rtol({}) == 1e-4  # the Hu-Washizu form, the default
+    assert step_rtol({"solid_form": "displacement"}) == 1e-8
+    assert step_rtol({"solid_form": "displacement", "newton_step_rtol": 1e-5}) == 1e-5
+    with pytest.raises(InputError, match="newton_step_rtol"):
+        make_config(rf.Config, {"newton_step_rtol": 0.5})

@@ -225,9 +225,9 @@ def newton_rtol_param(doc: str = "Newton tolerance: residual reduction per solve
     return param(1e-8, "", doc, min=0.0, min_exclusive=True, max=1e-2)
 
 
-def newton_step_rtol_param(default: float, doc: str) -> Any:
+def newton_step_rtol_param(default: float | None, doc: str, resolve: str | None = None) -> Any:
     """The scenes' ``newton_step_rtol`` parameter (``NewtonSettings.step_rtol``)."""
-    return param(default, "", doc, min=0.0, min_exclusive=True, max=0.1)
+    return param(default, "", doc, min=0.0, min_exclusive=True, max=0.1, resolve=resolve)
 
 
 def newton_max_iterations_param(default: int = 25) -> Any:
