@@ -154,8 +154,8 @@ class Config:
     # in the Hu-Washizu form 1e-4 keeps the quantities within 0.1 % at a third fewer Newton
     # iterations (docs/scenes/robotic_fish.md, "The step tolerance in the Hu-Washizu form")
     newton_step_rtol: float | None = wp.newton_step_rtol_param(
-        None, "Newton tolerance of later time steps, from the extrapolated start; none: 1e-4 "
-        "in the Hu-Washizu form, 1e-8 in the displacement form (docs/parameters.md)",
+        None, "Newton tolerance of later steps; none: 1e-4 (Hu-Washizu), 1e-8 (displacement) "
+        "(docs/parameters.md)",
         resolve="newton_step_rtol_in_use")
     newton_secant_pairs: int = wp.secant_pairs_param()
     # in 3D a refresh costs some 60 iterations: Krylov steps on the kept factorisation

@@ -259,9 +259,8 @@ def smagorinsky_param() -> Any:
 
 def eddy_viscosity_param() -> Any:
     """The scenes' ``eddy_viscosity`` parameter (``FluidModel.eddy_viscosity``)."""
-    return param("explicit", "", "the Smagorinsky eddy viscosity's |S|: explicit (the state "
-                 "extrapolated to the new level) or implicit (the new level, in Newton's "
-                 "Jacobian) (docs/parameters.md)", choices=("explicit", "implicit"))
+    return param("explicit", "", "eddy viscosity's |S|: explicit (extrapolated state) or "
+                 "implicit (new level) (docs/parameters.md)", choices=("explicit", "implicit"))
 
 
 def vtk_param() -> Any:
