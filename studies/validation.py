@@ -17,7 +17,9 @@ goal it is judged against.  A run writes ``docs/validation.md`` and
 
 Runs resume: a case whose stored entry has the same overrides is not run
 again (its measures are taken again from its ``result.h5`` where that is
-kept), and an interrupted case goes on from its checkpoint.  Exit status 0
+kept), and an interrupted case goes on from its checkpoint; ``--rerun``
+names cases to run again from the start after a change to the model (the
+old run directory is kept as ``<case>.previous``).  Exit status 0
 when every case run succeeded, 2 on bad input, 3 when a case failed.
 """
 
@@ -1066,12 +1068,54 @@ def scene_report(scene: str, store: dict) -> dict:
     return {"paper": PAPERS[scene], "cases": cases, "rows": rows}
 
 
+def _set_aside(run_dir: Path) -> None:
+    """Keep ``run_dir`` (a case's result and checkpoint) as ``<name>.previous``, replacing
+    an older one, so that the case runs from the start."""
+    import shutil
+
+    if run_dir.exists():
+        previous = run_dir.with_name(run_dir.name + ".previous")
+        if previous.exists():
+            shutil.rmtree(previous)
+        run_dir.rename(previous)
+
+
+def _reuse(case: Case, params: dict, store: dict, quick: bool, runs: Path,
+           docs: Path | None) -> bool:
+    """Take ``case``'s entry from what is stored (its own entry with the same overrides,
+    the same run under another name, or a kept run of its command) into ``store``;
+    False where nothing stored stands for it."""
+    old = store["cases"].get(case.name)
+    if old is not None and old.get("sets") == params:
+        store["cases"][case.name] = refresh_measures(
+            case, old, runs / old.get("same_run_as", case.name) / "result.h5")
+        return True
+    twin = next((n for n, e in store["cases"].items()
+                 if e.get("sets") == params and n != case.name), None)
+    if twin is not None:  # the same run under another name (e.g. quick versions)
+        twin = store["cases"][twin].get("same_run_as", twin)
+        store["cases"][case.name] = refresh_measures(
+            case, {**store["cases"][twin], "same_run_as": twin}, runs / twin / "result.h5")
+        return True
+    stored = (entry_from_stored(case, docs / case.stored)
+              if case.stored and docs is not None and not quick else None)
+    if stored is not None:  # a kept run of the same command
+        store["cases"][case.name] = stored
+        return True
+    return False
+
+
 def validate(scenes, names, quick: bool, out: Path, docs: Path | None, threads_n=None,
-             progress: bool = True, run: bool = True) -> tuple[dict, bool]:
+             progress: bool = True, run: bool = True,
+             rerun: frozenset = frozenset()) -> tuple[dict, bool]:
     """Run what is not done yet of ``names`` (cases of ``scenes``; nothing unless ``run``),
-    write the JSON and the markdown; returns the reports and whether every case run
-    succeeded."""
+    and the cases of ``rerun`` again whatever is stored (after a change to the model: their
+    stored run directory is kept as ``<case>.previous``), write the JSON and the markdown;
+    returns the reports and whether every case run succeeded."""
     runs = out / "runs"
+    if run:
+        for name in rerun:
+            _set_aside(runs / name)
     figures = (docs / "figures") if docs is not None else out
     figures.mkdir(parents=True, exist_ok=True)
     ok, reports = True, {}
@@ -1081,23 +1125,8 @@ def validate(scenes, names, quick: bool, out: Path, docs: Path | None, threads_n
         store.setdefault("cases", {})
         for case in (c for c in CASES.values() if c.scene == scene and c.name in names):
             params = case.params(quick)
-            old = store["cases"].get(case.name)
-            if old is not None and old.get("sets") == params:
-                store["cases"][case.name] = refresh_measures(
-                    case, old, runs / old.get("same_run_as", case.name) / "result.h5")
-                continue
-            twin = next((n for n, e in store["cases"].items()
-                         if e.get("sets") == params and n != case.name), None)
-            if twin is not None:  # the same run under another name (e.g. quick versions)
-                twin = store["cases"][twin].get("same_run_as", twin)
-                store["cases"][case.name] = refresh_measures(
-                    case, {**store["cases"][twin], "same_run_as": twin},
-                    runs / twin / "result.h5")
-                continue
-            stored = (entry_from_stored(case, docs / case.stored)
-                      if case.stored and docs is not None and not quick else None)
-            if stored is not None:  # a kept run of the same command
-                store["cases"][case.name] = stored
+            if not (run and case.name in rerun) and _reuse(case, params, store, quick,
+                                                           runs, docs):
                 continue
             if not run:
                 continue
@@ -1123,6 +1152,10 @@ def main(argv=None, prog=None) -> int:
     p.add_argument("scenes", nargs="*", metavar="SCENE",
                    help=f"papers to validate: {', '.join(SCENES)} (default: all)")
     p.add_argument("--cases", help="comma-separated case names (default: all of the scenes)")
+    p.add_argument("--rerun", default=None,
+                   help="comma-separated cases to run again from the start whatever is stored "
+                        "(after a model change; the old run directory is kept as "
+                        "<case>.previous)")
     p.add_argument("--quick", action="store_true",
                    help="coarse versions of every case (a test of the study, not a validation)")
     p.add_argument("--out", default=None,
@@ -1153,6 +1186,12 @@ def _main(args) -> int:
                   f"known: {', '.join(names)}", file=sys.stderr)
             return 2
         names = wanted
+    rerun = [n.strip() for n in (args.rerun or "").split(",") if n.strip()]
+    unknown = [n for n in rerun if n not in names]
+    if unknown:
+        print(f"error: --rerun: {unknown[0]!r} is not a case chosen ({', '.join(names)})",
+              file=sys.stderr)
+        return 2
     if args.threads is not None and args.threads < 1:
         print(f"error: --threads: {args.threads} is not a whole number >= 1", file=sys.stderr)
         return 2
@@ -1164,7 +1203,7 @@ def _main(args) -> int:
     docs = None if args.quick else Path(args.docs)
     t0 = time.perf_counter()
     _, ok = validate(scenes, set(names), args.quick, out, docs, args.threads,
-                     run=not args.report)
+                     run=not args.report, rerun=frozenset(rerun))
     where = out if args.quick else docs
     print(f"wall time {time.perf_counter() - t0:.1f} s; report in {where}/", file=sys.stderr)
     return 0 if ok else 3

@@ -104,6 +104,8 @@ def test_bad_arguments_exit_2_naming_them(capsys):
     assert v.main(["pneunet", "--cases", "fish_1hz_sine_3d"]) == 2
     assert "--cases" in capsys.readouterr().err
     assert v.main(["--threads", "0", "--list"]) == 2
+    assert v.main(["robotic_fish", "--rerun", "pneunet_gravity_3d", "--list"]) == 2
+    assert "--rerun" in capsys.readouterr().err
 
 
 def test_quick_runs_every_case_writes_the_report_and_resumes(tmp_path, monkeypatch):
@@ -165,6 +167,31 @@ def test_a_case_kept_as_a_stored_run_is_taken_from_it_not_run(tmp_path, monkeypa
     assert rows["wavelength_self_propelled"]["evidence"]["drive"] == pytest.approx(1.0)
     entry = reports["soft_eel"]["cases"][case.name]
     assert entry["status"] == "succeeded" and entry["stored_from"].endswith(case.stored)
+
+
+def test_a_rerun_case_runs_again_and_its_old_run_is_kept(tmp_path, monkeypatch):
+    case = v.CASES["eel_self_propelled_09hz"]  # stored, so otherwise never run
+    kept = tmp_path / "docs" / case.stored
+    kept.parent.mkdir(parents=True)
+    kept.write_text(json.dumps({"ndof": 100, "quantities": {"swim_speed": 0.0324}}))
+    old_run = tmp_path / "out" / "runs" / case.name
+    old_run.mkdir(parents=True)
+    (old_run / "checkpoint.h5").write_text("the run before the change")
+    calls = []
+
+    def run_case(c, quick, runs, threads_n, progress):
+        calls.append(c.name)
+        assert not (runs / c.name).exists()  # it starts afresh, not from the old checkpoint
+        return {"sets": c.params(quick), "status": "succeeded", "wall_time_s": 1.0,
+                "ndof": 7, "quantities": {"swim_speed": 0.03}, "measures": {}, "error": None}
+
+    monkeypatch.setattr(v, "run_case", run_case)
+    reports, _ = v.validate(("soft_eel",), {case.name}, False, tmp_path / "out",
+                            tmp_path / "docs", rerun=frozenset({case.name}))
+    assert calls == [case.name]
+    assert reports["soft_eel"]["cases"][case.name]["ndof"] == 7
+    previous = old_run.with_name(case.name + ".previous") / "checkpoint.h5"
+    assert previous.read_text() == "the run before the change"
 
 
 def test_the_inflation_lead_is_how_much_earlier_the_last_chamber_inflates():
