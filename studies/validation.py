@@ -1130,6 +1130,8 @@ def validate(scenes, names, quick: bool, out: Path, docs: Path | None, threads_n
                 continue
             if not run:
                 continue
+            if store["cases"].pop(case.name, None) is not None:  # rerun: an interrupted
+                path.write_text(dumps(scene_report(scene, store), indent=1))  # one resumes
             print(f"{case.name}: {case.command()}" + (" (quick)" if quick else ""),
                   file=sys.stderr)
             entry = run_case(case, quick, runs, threads_n, progress)

@@ -182,10 +182,15 @@ def test_a_rerun_case_runs_again_and_its_old_run_is_kept(tmp_path, monkeypatch):
     def run_case(c, quick, runs, threads_n, progress):
         calls.append(c.name)
         assert not (runs / c.name).exists()  # it starts afresh, not from the old checkpoint
+        # the stored entry is gone while it runs: interrupted, the next call resumes it
+        stored = json.loads((tmp_path / "docs" / "figures" / "validation_soft_eel.json")
+                            .read_text())
+        assert stored["cases"][c.name] == {"status": "not run"}
         return {"sets": c.params(quick), "status": "succeeded", "wall_time_s": 1.0,
                 "ndof": 7, "quantities": {"swim_speed": 0.03}, "measures": {}, "error": None}
 
     monkeypatch.setattr(v, "run_case", run_case)
+    v.validate(("soft_eel",), {case.name}, False, tmp_path / "out", tmp_path / "docs")
     reports, _ = v.validate(("soft_eel",), {case.name}, False, tmp_path / "out",
                             tmp_path / "docs", rerun=frozenset({case.name}))
     assert calls == [case.name]
