@@ -32,7 +32,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -222,6 +222,16 @@ def inflation_lead(res, params) -> float | None:
     return None if first is None or last is None else first - last
 
 
+def _full_cycles(t, T: float) -> int:
+    """How many full drive cycles of period ``T`` the times ``t`` reach."""
+    return int(np.floor(t[-1] / T + 1e-9))
+
+
+def _cycle_window(t, T: float, k: int):
+    """The samples of ``t`` in drive cycle ``k`` (period ``T``), both ends included."""
+    return (t >= k * T - 1e-9 * T) & (t <= (k + 1) * T + 1e-9 * T)
+
+
 def cycle_amplitudes(res, frequency: float, name: str = "tail_z") -> list[float]:
     """Half the peak-to-peak of series ``name`` in every full drive cycle of the run."""
     t, z = np.asarray(res.series.get("time", [])), np.asarray(res.series.get(name, []))
@@ -229,8 +239,8 @@ def cycle_amplitudes(res, frequency: float, name: str = "tail_z") -> list[float]
         return []
     T = 1.0 / frequency
     out = []
-    for k in range(int(np.floor(t[-1] / T + 1e-9))):
-        win = (t >= k * T - 1e-9 * T) & (t <= (k + 1) * T + 1e-9 * T)
+    for k in range(_full_cycles(t, T)):
+        win = _cycle_window(t, T, k)
         if win.sum() >= 2:
             out.append(float(0.5 * (z[win].max() - z[win].min())))
     return out
@@ -245,10 +255,23 @@ def last_cycle_change(frequency_key: str = "frequency") -> Measure:
     return measure
 
 
-def _last_drive_cycle(res):
-    """The series of the last full drive cycle: (time, tail_z turned to the side the drive's
-    positive half-wave bends it, the drive voltage_a - voltage_b, its period, the cycle's
-    start, the window's mask), or None where the run has no full cycle."""
+class _DriveCycle(NamedTuple):
+    """The last full drive cycle of a run: the whole series' ``time``, ``tail_z`` turned
+    to the side the drive's positive half-wave bends it (``q``) and the drive
+    ``voltage_a - voltage_b``; the ``period``, the cycle's ``start`` and its samples
+    (``window``); ``peak``, the index of the cycle's largest ``q``."""
+
+    t: np.ndarray
+    q: np.ndarray
+    drive: np.ndarray
+    period: float
+    start: float
+    window: np.ndarray
+    peak: int
+
+
+def _last_drive_cycle(res) -> _DriveCycle | None:
+    """The run's last full drive cycle, or None where it has none."""
     from models.robotic_fish import POSITIVE_DRIVE_SIDE
 
     f = float(res.params.get("frequency"))
@@ -256,13 +279,15 @@ def _last_drive_cycle(res):
     if len(t) < 3:
         return None
     T = 1.0 / f
-    k = int(np.floor(t[-1] / T + 1e-9)) - 1
-    win = (t >= k * T - 1e-9 * T) & (t <= (k + 1) * T + 1e-9 * T)
+    k = _full_cycles(t, T) - 1
+    win = _cycle_window(t, T, k)
     if k < 0 or win.sum() < 3:
         return None
     drive = (np.asarray(res.series.get("voltage_a", np.zeros_like(t)))
              - np.asarray(res.series.get("voltage_b", np.zeros_like(t))))
-    return t, POSITIVE_DRIVE_SIDE * z, drive, T, k * T, win
+    q = POSITIVE_DRIVE_SIDE * z
+    peak = int(np.flatnonzero(win)[np.argmax(q[win])])
+    return _DriveCycle(t, q, drive, T, k * T, win, peak)
 
 
 def _peak(t, q, i: int) -> tuple[float, float]:
@@ -286,48 +311,41 @@ def peak_phase_time(res, params) -> float | None:
     toward the side the drive's positive half-wave bends it (reading 'times from the
     drive's cycle start' of the paper's 'time of maximum deformation'); the vertex of the
     parabola through the largest sample and its neighbours."""
-    cyc = _last_drive_cycle(res)
-    if cyc is None:
-        return None
-    t, q, _, _, start, win = cyc
-    i = int(np.flatnonzero(win)[np.argmax(q[win])])
-    return _peak(t, q, i)[0] - start
+    c = _last_drive_cycle(res)
+    return None if c is None else _peak(c.t, c.q, c.peak)[0] - c.start
 
 
 def rise_time(res, params) -> float | None:
     """Time the tail takes in the last full drive cycle from its rest position (z = 0,
     crossed toward the drive's positive side) to its largest excursion on that side
     (reading 'times from the tail's rest position' of the paper's quarter cycle)."""
-    cyc = _last_drive_cycle(res)
-    if cyc is None:
+    c = _last_drive_cycle(res)
+    if c is None:
         return None
-    t, q, _, _, _, win = cyc
-    i = int(np.flatnonzero(win)[np.argmax(q[win])])
-    j = i
+    t, q = c.t, c.q
+    j = c.peak
     while j > 0 and q[j - 1] > 0:
         j -= 1
     if j == 0:
         return None  # the tail never crossed its rest position before the excursion
     crossing = t[j - 1] + (0 - q[j - 1]) / (q[j] - q[j - 1]) * (t[j] - t[j - 1])
-    return _peak(t, q, i)[0] - float(crossing)
+    return _peak(t, q, c.peak)[0] - float(crossing)
 
 
 def drive_lag(res, params) -> float | None:
     """Phase (degrees, 0-360) by which the fundamental of the tail's excursion toward the
     drive's positive side lags the drive's fundamental over the last full cycle: 0 for a
     tail that follows the drive quasi-statically."""
-    cyc = _last_drive_cycle(res)
-    if cyc is None:
+    c = _last_drive_cycle(res)
+    if c is None:
         return None
-    t, q, drive, T, _, win = cyc
-    w = 2 * np.pi / T
+    t, win, w = c.t[c.window], c.window, 2 * np.pi / c.period
 
     def phase(y):
-        c = np.trapezoid(y[win] * np.cos(w * t[win]), t[win])
-        s = np.trapezoid(y[win] * np.sin(w * t[win]), t[win])
-        return np.arctan2(c, s)
+        return np.arctan2(np.trapezoid(y[win] * np.cos(w * t), t),
+                          np.trapezoid(y[win] * np.sin(w * t), t))
 
-    return float(np.degrees(phase(drive) - phase(q)) % 360.0)
+    return float(np.degrees(phase(c.drive) - phase(c.q)) % 360.0)
 
 
 # ------------------------------------------------------------------ rows
