@@ -184,21 +184,44 @@ def speed_at_wavelength(ratio: float) -> Measure:
     return measure
 
 
-def last_cycle_wavelength(res, params) -> float | None:
-    """Wavelength over the body length A1-A7 (midline modes 2-3) from the last full
-    drive cycle the run's series reach (and one sample interval more): also for a run
-    that failed."""
+def _last_cycle_config(res):
+    """The eel run's configuration with the cycles discarded that leave the last full
+    drive cycle its series reach (and one sample interval more); None before one cycle."""
     import dataclasses
-
-    from models import soft_eel as se
 
     c = _eel_config(res)
     t = np.asarray(res.series.get("time", []))
     if len(t) < 2 or t[-1] * c.frequency < 1.0:
         return None
-    c = dataclasses.replace(c, discard_cycles=max(
+    return dataclasses.replace(c, discard_cycles=max(
         float(t[-1] * c.frequency) - 1.0 - c.frequency / c.sample_rate, 0.0))
-    return se.wave_quantities(res.series, c).get("wavelength_ratio")
+
+
+def last_cycle_wavelength(res, params) -> float | None:
+    """Wavelength over the body length A1-A7 (midline modes 2-3) from the last full
+    drive cycle the run's series reach (:func:`_last_cycle_config`): also for a run
+    that failed."""
+    from models import soft_eel as se
+
+    c = _last_cycle_config(res)
+    return None if c is None else se.wave_quantities(res.series, c).get("wavelength_ratio")
+
+
+def marker_phase_wavelength(res, params) -> float | None:
+    """Wavelength over the body length A1-A7 from the markers' own lateral displacements,
+    without modes: their first harmonics' phases fitted along A1-A7
+    (:func:`workbench.modes.travelling_wavelength`) over the last full drive cycle
+    (:func:`_last_cycle_config`)."""
+    from models import soft_eel as se
+    from workbench.modes import travelling_wavelength
+
+    c = _last_cycle_config(res)
+    if c is None:
+        return None
+    ts, Y, _ = se.markers_at(res.series, c, c.discarded_cycles * c.period)
+    pos = np.array([se.marker_points(c)[m][0] for m in se.MARKERS])
+    body = travelling_wavelength(pos[:-1] - pos[0], Y[:-1], ts, c.frequency) / c.body_length
+    return body if np.isfinite(body) else None
 
 
 def inflation_lead(res, params) -> float | None:
@@ -585,7 +608,7 @@ _DRIVE = {"drive": drive_wavelength_ratio}
 _SCREEN = {"fluid_modes": quantity("wavelength_ratio_fluid"), **_DRIVE,
            "tail_amplitude_m": quantity("tail_amplitude"),
            "forward_force_N": quantity("mean_axial_force"), "largest_tail_m": largest("y_tail"),
-           "last_cycle": last_cycle_wavelength,
+           "last_cycle": last_cycle_wavelength, "marker_phase": marker_phase_wavelength,
            "youngs_modulus_Pa": quantity("youngs_modulus")}
 EEL_ROWS = (
     Row("swim_speed_09hz", "swimming speed at 0.9 Hz", "eel_self_propelled_09hz",

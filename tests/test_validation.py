@@ -46,6 +46,30 @@ def test_cycle_amplitudes_and_last_cycle_change_on_a_known_series():
     assert v.last_cycle_change()(res, {}) == pytest.approx(0.1 / 2.1, rel=1e-3)
 
 
+def test_the_marker_phase_wavelength_is_the_last_cycles_travelling_wave():
+    from models import soft_eel as se
+
+    c = se.Config()
+    f, lam = c.frequency, 0.6 * c.body_length
+    t = np.arange(0.0, 2.5 / f, 1.0 / (40 * f))
+    # a wave of the body's length in the first cycle, of 0.6 of it from the second on
+    series = {"time": t}
+    for m in se.MARKERS:
+        s = se.marker_points(c)[m][0] - se.marker_points(c)["A1"][0]
+        k = np.where(t < 1.0 / f, 1.0 / c.body_length, 1.0 / lam)
+        series[f"y_{m}"] = 0.01 * np.cos(2 * np.pi * (f * t - s * k))
+    res = Result(scene="soft_eel", params={}, series=series)
+    assert v.marker_phase_wavelength(res, {}) == pytest.approx(0.6, rel=1e-3)
+    # the wave travelling tail to head: negative
+    for m in se.MARKERS:
+        series[f"y_{m}"] = series[f"y_{m}"][::-1]
+    assert v.marker_phase_wavelength(res, {}) < 0
+    # less than one cycle: nothing to fit
+    short = Result(scene="soft_eel", params={},
+                   series={k: np.asarray(x)[t < 0.9 / f] for k, x in series.items()})
+    assert v.marker_phase_wavelength(short, {}) is None
+
+
 def test_peak_time_rise_time_and_drive_lag_on_a_known_series():
     from models.robotic_fish import POSITIVE_DRIVE_SIDE
 
