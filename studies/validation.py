@@ -429,6 +429,9 @@ _FISH_2D = {"dim": 2, "cycles": 6, "ramp_cycles": 1, "steps_per_cycle": 40, "max
 # the 2D cases were run with the displacement form, the scene's default until the
 # Hu-Washizu form measured faster (docs/scenes/robotic_fish.md); they keep it
 _FISH_2D_DISPLACEMENT = {**_FISH_2D, "solid_form": "displacement"}
+#: the force sweep's frequencies run beside 1 Hz (Fig. 12 spans 1-25 Hz; the paper's
+#: text singles out 10-18 Hz, where its simulation and experiment differ most)
+FISH_THRUST_FREQUENCIES = (5.0, 10.0, 15.0, 20.0, 25.0)
 
 FISH_CASES = (
     Case("fish_1hz_sine_3d", "robotic_fish", {**_FISH_3D, "frequency": 1.0, "waveform": "sine"},
@@ -476,12 +479,23 @@ FISH_CASES = (
     Case("fish_1hz_square_2d_hu_washizu", "robotic_fish",
          {**_FISH_2D, "frequency": 1.0, **_SQUARE}, _FISH_QUICK_SQUARE,
          "2D section, 1 Hz, square drive swinging over 5 ms, the Hu-Washizu form (the default)"),
+    # the force sweep's square drive (Fig. 12) over its range; the quick versions are all
+    # the 1 Hz case's quick run (a test of the study, shared: see the store's same_run_as)
+    *(Case(f"fish_thrust_square_{f:g}hz_2d", "robotic_fish",
+           {**_FISH_2D, "frequency": f, **_SQUARE}, {**_FISH_QUICK_SQUARE, "frequency": 1.0},
+           f"2D section, {f:g} Hz, square drive swinging over 5 ms (the force sweep's, "
+           "Fig. 12), the Hu-Washizu form")
+      for f in FISH_THRUST_FREQUENCIES),
 )
 
 _TAIL_1HZ = {"experiment": 24.7, "simulation": 34.0}
 _TAIL_WHERE = "Sec. 3.2, text on Fig. 15 (the largest of the 1-25 Hz sweep)"
 _TAIL_COND = "head fixed, FC-3283, -500..+1500 V at 1 Hz; 3D prototype (float on top)"
 _STEADY = {"last_cycle_change": last_cycle_change()}
+_THRUST_WHERE = ("Sec. 3.1, Fig. 12 (curves only; the text: no proportion to the frequency, "
+                 "simulation and experiment far apart at 10-18 Hz)")
+_THRUST_COND = ("head fixed, FC-3283, square -500..+1500 V at {f:g} Hz, the mean of the last "
+                "cycle (Eq. 13); here the 2D section")
 _WITH_LARGEST = {"last_cycle_change": last_cycle_change(), "largest_tail_m": largest("tail_z")}
 
 FISH_ROWS = (
@@ -534,6 +548,11 @@ FISH_ROWS = (
     Row("tail_1hz_square_2d_hu_washizu", "tail-end amplitude at 1 Hz, square (2D, Hu-Washizu)",
         "fish_1hz_square_2d_hu_washizu", quantity("tail_amplitude"), "mm", 1e3, _TAIL_1HZ,
         _TAIL_WHERE, _TAIL_COND + "; here the 2D section", evidence=_WITH_LARGEST),
+    *(Row(f"thrust_square_{f:g}hz_2d", f"mean propulsive force at {f:g} Hz, square (2D)", case,
+          quantity("thrust_mean"), "mN", 1e3, {}, _THRUST_WHERE, _THRUST_COND.format(f=f),
+          evidence={**_STEADY, "tail_amplitude_m": quantity("tail_amplitude")})
+      for f, case in ((1.0, "fish_1hz_square_2d_hu_washizu"),
+                      *((f, f"fish_thrust_square_{f:g}hz_2d") for f in FISH_THRUST_FREQUENCIES))),
 )
 
 # -- Sayahkarajy & Witte 2024 -----------------------------------------------------
