@@ -619,6 +619,11 @@ EEL_CASES = (
          "are zero) instead of by the head connector's clamped front face; remeshing below "
          "det F 0.5 (the free head shears the water's cells at its front face to 0.65-0.8, "
          "and at the default 0.8 the run remeshed every second step from t = 1.1 s)"),
+    Case("eel_screen_coarse_rigid_motion_08hz", "soft_eel",
+         {**_EEL_SCREEN, "support": "rigid_motion", "remesh_below": 0.5, "frequency": 0.8},
+         _EEL_READING_QUICK, "as eel_screen_coarse_rigid_motion at 0.8 Hz: a diagnosis (the "
+         "free body's run at 0.9 Hz resonates at the square drive's fifth harmonic, 4.5 Hz; "
+         "here that harmonic is at 4.0 Hz)"),
 )
 
 _WAVE_WHERE = "Sec. 3.2, text on Fig. 16 (markers A1-A7 from modes 2-3)"
@@ -667,7 +672,8 @@ EEL_ROWS = (
           "imposed 28 mm/s, coarse mesh, cycles 3-4, modes 2-3", evidence=_SCREEN)
       for c, label in zip(EEL_CASES[3:], ("defaults", "stroke calibration", "lag T/3",
                                           *(f"{f:g} N muscles" for f in EEL_FORCE_LADDER),
-                                          "rigid motion suppression"),
+                                          "rigid motion suppression",
+                                          "rigid motion suppression, 0.8 Hz"),
                           strict=True)),
 )
 
