@@ -63,6 +63,12 @@ def integration_rules(dim: int, order: int, boundary: bool = False) -> dict:
     return {et: IntegrationRule(et, order) for et in _ELEMENT_TYPES[dim, boundary]}
 
 
+def rigid_motion_size(dim: int) -> int:
+    """How many multipliers hold a free body's rigid motion (:meth:`FormBuilder.rigid_motion`):
+    ``dim`` translations, then the rotations (one in 2D, three in 3D)."""
+    return dim + (1 if dim == 2 else 3)
+
+
 def material_groups(solid) -> list[tuple[str, object, object]]:
     """The solid's regions grouped by material and active strain: (regex of the regions,
     material, active strain or None) -- one integrand, and one compilation, per group.

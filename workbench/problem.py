@@ -60,7 +60,7 @@ from . import fluid as fl
 from . import solid as so
 from .errors import DegenerateMesh, NewtonDivergence
 from .extension import get_extension
-from .forms import FormBuilder, integration_rules, quadrature_order
+from .forms import FormBuilder, integration_rules, quadrature_order, rigid_motion_size
 from .kinematics import MeshMap
 from .linalg import direct_solver
 from .newton import Newton, NewtonSettings
@@ -306,7 +306,7 @@ class MonolithicProblem:
                                                     dim=self.dim, symmetric=True)))
                 self.fields.append(name)
         if bcs.rigid_motion:  # multipliers of the mean translation and rotation
-            spaces.append(NumberSpace(mesh) ** (self.dim + (1 if self.dim == 2 else 3)))
+            spaces.append(NumberSpace(mesh) ** rigid_motion_size(self.dim))
             self.fields.append("r")
         self.X = FESpace(spaces)
 
