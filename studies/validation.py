@@ -862,11 +862,19 @@ FINDINGS = {
         "and two cycles (fluid_modes < 0: tail to head), so it is read on the midline"),
     "tail_1hz_sine_2d": "2D section: a plate in cylindrical bending of the planform's mean "
                         "height; the 3D cases carry the comparison",
+    **dict.fromkeys(
+        [r.key for r in FISH_ROWS if r.key.startswith("thrust_square_")],
+        "Fig. 12 gives curves only; its text says the force is not proportional to the "
+        "frequency. Here it peaks at 5 Hz (609 mN) and is not monotonic above (160, 221, 62 "
+        "and 117 mN at 10-25 Hz); six cycles leave the tail's last cycle changing by 3-15 % "
+        "above 1 Hz (last_cycle_change): not yet steady (docs/scenes/robotic_fish.md, 'The "
+        "force sweep's square drive')"),
     "tail_1hz_square_2d": (
-        "being run again with the opening's backflow term (checkpointed at t = 1.04 s); the "
-        "run before it failed in its fifth cycle (t = 5.19 s), the breakdown measured on the "
-        "Hu-Washizu run (tail_1hz_square_2d_hu_washizu): water drawn in through the "
-        "do-nothing opening"),
+        "39.21 mm in the displacement form against 39.05 mm in the Hu-Washizu one "
+        "(tail_1hz_square_2d_hu_washizu, +0.4 %): the form is not the gap. With the "
+        "opening's backflow term this run reaches its sixth cycle; without it, it failed in "
+        "the fifth (t = 5.19 s), water drawn in through the do-nothing opening. 129 of its "
+        "240 steps are halved at the switches (failed_steps), 46 Newton iterations per step"),
     "tail_1hz_square_2d_hu_washizu": (
         "39.05 mm, 1.31 times the sine's 29.87 mm (the square's fundamental is 4/pi of "
         "the sine), last cycle's change 0.36 %; 2D, like the sine's +20.9 %. Without the "
