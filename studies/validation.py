@@ -845,14 +845,14 @@ FINDINGS = {
         "a softer body in more water moves away from 0.63, not toward it. Its wall time "
         "includes 30 min with the run paused for another"),
     "wavelength_screen_coarse_rigid_motion": (
-        "not yet measured: held as the paper holds it, the coarse screen's Newton fails at "
-        "t = 2.67 s, before cycles 3-4 (33.6 iterations and 14.0 factorisations per step, 28 "
-        "of 96 steps halved; with remeshing below det F 0.8 it failed at t = 2.01 s, "
-        "remeshing every second step from 1.1 s as the free head shears the water's cells "
-        "at its front). Taking the rigid motion that zeroes the mean position and slope out "
-        "of the clamped 2.5 N screen's markers moves their first-harmonic wavelength from "
-        "1.69 to 0.96 body lengths: the clamp is a candidate cause of the long wave, not yet "
-        "a measured one (docs/scenes/soft_eel.md, 'The hold')"),
+        "the hold is not the cause of the long wave: over the two cycles this run completes, "
+        "the markers' own first harmonics (marker_phase) give 1.07 and 0.98 body lengths, "
+        "the clamped screen's 1.11 and 1.08 over the same windows (1.04 over its last). The "
+        "run fails at t = 2.67 s, before cycles 3-4, because the free body resonates at the "
+        "square drive's fifth harmonic (4.5 Hz) in a free-free bending shape: the tail's "
+        "4.5 Hz amplitude grows from 5.0 to 33.4 mm from cycle 1 to 2 (the fundamental's "
+        "3-5 mm; the clamped tail's 2-4 mm at 4.5 Hz) and the water's lateral force to 1-4 kN "
+        "(docs/scenes/soft_eel.md, 'The hold')"),
     "wavelength_screen_coarse_lag3": (
         "the other reading of Fig. 5 (drive 0.50): the body does not follow it, 1.39 over "
         "cycles 3-4 (1.06 from cycle 4, 1.59 fluid field) against the default's 1.01"),
