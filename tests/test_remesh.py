@@ -176,6 +176,44 @@ def test_a_time_loop_goes_on_with_the_remeshed_problem():
     assert np.abs(tip_re - tip_one).max() < 2e-4 * swing  # measured 2.6e-5 of 0.63 m
 
 
+def test_a_free_bodys_holding_multipliers_are_carried_over():
+    """A free beam held by its mean motion under its weight, remeshed after two steps: the
+    multipliers (its holding force) carry over, and the steps on the new mesh hold the
+    same weight."""
+    from ngsolve import CoefficientFunction, Integrate
+
+    from workbench.timestepping import TimeLoop
+
+    def beam(mesh, material):
+        solid = SolidModel({"beam": material}, body_force=(0.0, -40.0))
+        return MonolithicProblem(mesh, order=2, solid=solid,
+                                 bcs=BoundaryConditions(rigid_motion="beam"))
+
+    mesh = _beam_mesh()
+    weight = SOFT.rho * 40.0 * Integrate(CoefficientFunction(1.0), mesh)
+    carried = []
+
+    def remesh(problem, step, t):
+        if step != 2:
+            return None
+        d = problem.component("d")
+        new_mesh = rm.remesh(problem.mesh, d, 2, {"beam": 0.05})
+        transfer = rm.StateTransfer(problem.mesh, d, new_mesh, 4)
+        new = beam(new_mesh, Predeformed(SOFT, transfer.reference_gradient_field("beam", 2)))
+        transfer.carry_over(problem, new)
+        carried.append((problem.component("r").vec.FV().NumPy().copy(),
+                        new.component("r").vec.FV().NumPy().copy()))
+        return new
+
+    loop = TimeLoop(dt=0.02, t_end=0.1, scheme="implicit_euler")
+    last = loop.run(beam(mesh, SOFT), lambda s, t: None, remesh=remesh)
+    assert loop.log.remeshes == 1
+    old_r, new_r = carried[0]
+    assert old_r[1] == pytest.approx(weight, rel=1e-8)
+    assert np.array_equal(new_r, old_r)
+    assert last.component("r").vec.FV().NumPy()[1] == pytest.approx(weight, rel=1e-6)
+
+
 def test_a_non_finite_old_state_is_a_typed_failure():
     from ngsolve import log
 

@@ -396,9 +396,10 @@ class StateTransfer:
         The velocity is projected with the new problem's prescribed values kept
         on its Dirichlet boundaries, the pressure over the fluid; the
         displacement starts from zero (the new mesh is the current
-        configuration).  Both time levels are the carried-over state, with the
-        old problem's time, time step and theta; the next step is not
-        extrapolated.
+        configuration); a free body's rigid-motion multipliers (its holding
+        force and moment) are carried as they are.  Both time levels are the
+        carried-over state, with the old problem's time, time step and theta;
+        the next step is not extrapolated.
         """
         new.gfu.vec[:] = 0.0
         new.time.Set(old.time.Get())
@@ -414,6 +415,9 @@ class StateTransfer:
         if p is not None:
             region = new.fluid.region
             self.project(self.values(old.component("p"), region), p, region)
+        r = new.component("r")
+        if r is not None and old.component("r") is not None:
+            r.vec.data = old.component("r").vec
         new.gfu_old.vec.data = new.gfu.vec
 
     def reference_gradient(self, gf, solid: str, F_ref=None) -> None:
