@@ -137,6 +137,23 @@ def test_a_remeshed_solid_continues_from_its_deformed_state():
     assert np.abs(tip_again - tip_whole).max() < 1e-3 * sag
 
 
+def _remesh_beam_after(at: int, beam, then):
+    """A TimeLoop remesh hook: after step ``at`` the beam is remeshed (h = 0.05), its new
+    problem built by ``beam(mesh, material)`` with the stress-free state and the state
+    carried over, and ``then(old, new, d)`` called (d the old displacement)."""
+    def remesh(problem, step, t):
+        if step != at:
+            return None
+        d = problem.component("d")
+        new_mesh = rm.remesh(problem.mesh, d, 2, {"beam": 0.05})
+        transfer = rm.StateTransfer(problem.mesh, d, new_mesh, 4)
+        new = beam(new_mesh, Predeformed(SOFT, transfer.reference_gradient_field("beam", 2)))
+        transfer.carry_over(problem, new)
+        then(problem, new, d)
+        return new
+    return remesh
+
+
 def test_a_time_loop_goes_on_with_the_remeshed_problem():
     """A swinging beam, remeshed after its second step (TimeLoop's remesh hook): the tip
     follows the run on one mesh, with velocity and stress-free state carried over."""
@@ -155,17 +172,7 @@ def test_a_time_loop_goes_on_with_the_remeshed_problem():
 
     followed = rm.MaterialPoints(mesh, [tip])
 
-    def remesh(problem, step, t):
-        if step != 2:
-            return None
-        d = problem.component("d")
-        new_mesh = rm.remesh(problem.mesh, d, 2, {"beam": 0.05})
-        transfer = rm.StateTransfer(problem.mesh, d, new_mesh, 4)
-        new = beam(new_mesh, Predeformed(SOFT, transfer.reference_gradient_field("beam", 2)))
-        transfer.carry_over(problem, new)
-        followed.move(d, new_mesh)
-        return new
-
+    remesh = _remesh_beam_after(2, beam, lambda old, new, d: followed.move(d, new.mesh))
     loop = TimeLoop(dt=0.02, t_end=0.2, scheme="implicit_euler")
     last = loop.run(beam(mesh, SOFT), lambda s, t: None, remesh=remesh)
     assert last.mesh is not mesh and loop.log.remeshes == 1
@@ -193,18 +200,8 @@ def test_a_free_bodys_holding_multipliers_are_carried_over():
     weight = SOFT.rho * 40.0 * Integrate(CoefficientFunction(1.0), mesh)
     carried = []
 
-    def remesh(problem, step, t):
-        if step != 2:
-            return None
-        d = problem.component("d")
-        new_mesh = rm.remesh(problem.mesh, d, 2, {"beam": 0.05})
-        transfer = rm.StateTransfer(problem.mesh, d, new_mesh, 4)
-        new = beam(new_mesh, Predeformed(SOFT, transfer.reference_gradient_field("beam", 2)))
-        transfer.carry_over(problem, new)
-        carried.append((problem.component("r").vec.FV().NumPy().copy(),
-                        new.component("r").vec.FV().NumPy().copy()))
-        return new
-
+    remesh = _remesh_beam_after(2, beam, lambda old, new, d: carried.append(
+        (old.component("r").vec.FV().NumPy().copy(), new.component("r").vec.FV().NumPy().copy())))
     loop = TimeLoop(dt=0.02, t_end=0.1, scheme="implicit_euler")
     last = loop.run(beam(mesh, SOFT), lambda s, t: None, remesh=remesh)
     assert loop.log.remeshes == 1
