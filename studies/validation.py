@@ -824,9 +824,10 @@ FINDINGS = {
         "0.04-0.54 at nearly the same wave, and no run with a shorter body wave has been "
         "self-propelled; no reading tried shortens the wave (the wavelength rows)"),
     "wavelength_imposed_stroke": (
-        "not run at the default mesh: its coarse screen (eel_screen_coarse_stroke) swings "
-        "A6 79 mm off the centreline within the ramp and the water's mesh folds between it "
-        "and the channel wall (t = 0.58 s), before a full cycle"),
+        "no full cycle, no wavelength, as on its coarse screen (eel_screen_coarse_stroke, "
+        "t = 0.58 s): with the muscles still ramping in, A5 and A6 swing 65 and 85 mm off "
+        "the centreline, A6's connector tips reach the channel wall (100 mm), the water's "
+        "smallest det F falls to 0.11 between them, and Newton fails at t = 0.617 s"),
     "wavelength_screen_coarse_stroke": (
         "11 times softer (E = 9.8 MPa): at t = 0.556 s, the muscles still ramping in, A5 "
         "and A6 are 65 and 79 mm off the centreline (the coarse default's 6 mm), A6's "
@@ -853,6 +854,13 @@ FINDINGS = {
         "4.5 Hz amplitude grows from 5.0 to 33.4 mm from cycle 1 to 2 (the fundamental's "
         "3-5 mm; the clamped tail's 2-4 mm at 4.5 Hz) and the water's lateral force to 1-4 kN "
         "(docs/scenes/soft_eel.md, 'The hold')"),
+    "wavelength_screen_coarse_rigid_motion_08hz": (
+        "the diagnosis of the 0.9 Hz run's failure: at 0.8 Hz the free body rings at 4.0 "
+        "and 4.8 Hz (the fifth and sixth harmonics, tail 18.5 mm each over its last cycle "
+        "against 4.6 mm at the drive's frequency) and fails at t = 2.27 s, 1.8 cycles in: "
+        "moving the drive's harmonics off 4.5 Hz does not avoid the free-free mode between "
+        "them. Over its last cycle the markers' own phases give 0.93 body lengths "
+        "(marker_phase)"),
     "wavelength_screen_coarse_lag3": (
         "the other reading of Fig. 5 (drive 0.50): the body does not follow it, 1.39 over "
         "cycles 3-4 (1.06 from cycle 4, 1.59 fluid field) against the default's 1.01"),
