@@ -486,6 +486,11 @@ FISH_CASES = (
            f"2D section, {f:g} Hz, square drive swinging over 5 ms (the force sweep's, "
            "Fig. 12), the Hu-Washizu form")
       for f in FISH_THRUST_FREQUENCIES),
+    Case("fish_thrust_square_20hz_2d_cycles24", "robotic_fish",
+         {**_FISH_2D, "frequency": 20.0, **_SQUARE, "cycles": 24},
+         {**_FISH_QUICK_SQUARE, "frequency": 1.0},
+         "the cycles rung of fish_thrust_square_20hz_2d: 24 cycles instead of 6 (its tail's "
+         "last cycle changed by 15 %)"),
 )
 
 _TAIL_1HZ = {"experiment": 24.7, "simulation": 34.0}
@@ -550,7 +555,8 @@ FISH_ROWS = (
         _TAIL_WHERE, _TAIL_COND + "; here the 2D section", evidence=_WITH_LARGEST),
     *(Row(f"thrust_square_{f:g}hz_2d", f"mean propulsive force at {f:g} Hz, square (2D)", case,
           quantity("thrust_mean"), "mN", 1e3, {}, _THRUST_WHERE, _THRUST_COND.format(f=f),
-          evidence={**_STEADY, "tail_amplitude_m": quantity("tail_amplitude")})
+          evidence={**_STEADY, "tail_amplitude_m": quantity("tail_amplitude")},
+          rungs=("fish_thrust_square_20hz_2d_cycles24",) if f == 20.0 else ())
       for f, case in ((1.0, "fish_1hz_square_2d_hu_washizu"),
                       *((f, f"fish_thrust_square_{f:g}hz_2d") for f in FISH_THRUST_FREQUENCIES))),
 )
