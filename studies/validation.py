@@ -881,8 +881,10 @@ FINDINGS = {
         "Fig. 12 gives curves only; its text says the force is not proportional to the "
         "frequency. Here it peaks at 5 Hz (609 mN) and is not monotonic above (160, 221, 62 "
         "and 117 mN at 10-25 Hz); six cycles leave the tail's last cycle changing by 3-15 % "
-        "above 1 Hz (last_cycle_change): not yet steady (docs/scenes/robotic_fish.md, 'The "
-        "force sweep's square drive')"),
+        "above 1 Hz (last_cycle_change). At 20 Hz, 24 cycles (the rung) give 64.9 mN, "
+        "+4.3 % from six cycles' 62.2 mN, and a tail of 2.23 mm against 2.84 mm (last "
+        "cycle's change 1.1 %): the force settles sooner than the tail "
+        "(docs/scenes/robotic_fish.md, 'The force sweep's square drive')"),
     "dP_ave_max_ramp01s": (
         "in progress, from the run's checkpoint at t = 22 ms (23 of its 100 steps): dP_ave "
         "rose to 3 860 Pa at t = 17 ms (inlet 8.5 kPa) and has fallen since (3 560 Pa at "
