@@ -432,6 +432,9 @@ _FISH_2D_DISPLACEMENT = {**_FISH_2D, "solid_form": "displacement"}
 #: the force sweep's frequencies run beside 1 Hz (Fig. 12 spans 1-25 Hz; the paper's
 #: text singles out 10-18 Hz, where its simulation and experiment differ most)
 FISH_THRUST_FREQUENCIES = (5.0, 10.0, 15.0, 20.0, 25.0)
+#: the force sweep's runs repeated over 24 cycles, with how much six cycles' last one
+#: changed the tail
+FISH_THRUST_RUNGS = {15.0: "6 %", 20.0: "15 %"}
 
 FISH_CASES = (
     Case("fish_1hz_sine_3d", "robotic_fish", {**_FISH_3D, "frequency": 1.0, "waveform": "sine"},
@@ -486,11 +489,12 @@ FISH_CASES = (
            f"2D section, {f:g} Hz, square drive swinging over 5 ms (the force sweep's, "
            "Fig. 12), the Hu-Washizu form")
       for f in FISH_THRUST_FREQUENCIES),
-    Case("fish_thrust_square_20hz_2d_cycles24", "robotic_fish",
-         {**_FISH_2D, "frequency": 20.0, **_SQUARE, "cycles": 24},
-         {**_FISH_QUICK_SQUARE, "frequency": 1.0},
-         "the cycles rung of fish_thrust_square_20hz_2d: 24 cycles instead of 6 (its tail's "
-         "last cycle changed by 15 %)"),
+    *(Case(f"fish_thrust_square_{f:g}hz_2d_cycles24", "robotic_fish",
+           {**_FISH_2D, "frequency": f, **_SQUARE, "cycles": 24},
+           {**_FISH_QUICK_SQUARE, "frequency": 1.0},
+           f"the cycles rung of fish_thrust_square_{f:g}hz_2d: 24 cycles instead of 6 (its "
+           f"tail's last cycle changed by {change})")
+      for f, change in FISH_THRUST_RUNGS.items()),
 )
 
 _TAIL_1HZ = {"experiment": 24.7, "simulation": 34.0}
@@ -556,7 +560,7 @@ FISH_ROWS = (
     *(Row(f"thrust_square_{f:g}hz_2d", f"mean propulsive force at {f:g} Hz, square (2D)", case,
           quantity("thrust_mean"), "mN", 1e3, {}, _THRUST_WHERE, _THRUST_COND.format(f=f),
           evidence={**_STEADY, "tail_amplitude_m": quantity("tail_amplitude")},
-          rungs=("fish_thrust_square_20hz_2d_cycles24",) if f == 20.0 else ())
+          rungs=(f"{case}_cycles24",) if f in FISH_THRUST_RUNGS else ())
       for f, case in ((1.0, "fish_1hz_square_2d_hu_washizu"),
                       *((f, f"fish_thrust_square_{f:g}hz_2d") for f in FISH_THRUST_FREQUENCIES))),
 )
