@@ -631,7 +631,8 @@ EEL_CASES = (
          "and at the default 0.8 the run remeshed every second step from t = 1.1 s)"),
     Case("eel_screen_coarse_rigid_motion_08hz", "soft_eel",
          {**_EEL_SCREEN, "support": "rigid_motion", "remesh_below": 0.5, "frequency": 0.8},
-         _EEL_READING_QUICK, "as eel_screen_coarse_rigid_motion at 0.8 Hz: a diagnosis (the "
+         {**_EEL_READING_QUICK, "frequency": 0.9},  # quick: the 0.9 Hz case's run, shared
+         "as eel_screen_coarse_rigid_motion at 0.8 Hz: a diagnosis (the "
          "free body's run at 0.9 Hz resonates at the square drive's fifth harmonic, 4.5 Hz; "
          "here that harmonic is at 4.0 Hz)"),
 )
