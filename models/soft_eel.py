@@ -535,6 +535,7 @@ def build(c: Config, speed=None, mesh=None, F_ref=None, iterations: float | None
                                                                     / c.body_height)))
     clamped = c.support == "clamp"  # else the paper's free body (rigid motion suppression)
     clamp = "clamp" if clamped else ""
+    held = "|" + clamp if clamp else ""
     free_body = "" if clamped else "|".join(solid.materials)
     fluid = None
     if c.fluid:
@@ -545,8 +546,8 @@ def build(c: Config, speed=None, mesh=None, F_ref=None, iterations: float | None
         if speed is None:
             speed = c.swim_speed
         bcs = BoundaryConditions(
-            velocity_dirichlet="inlet|wall" + ("|clamp" if clamped else ""),
-            displacement_dirichlet="inlet|wall|outlet" + ("|clamp" if clamped else ""),
+            velocity_dirichlet="inlet|wall" + held,
+            displacement_dirichlet="inlet|wall|outlet" + held,
             velocity={"inlet": lambda t: CoefficientFunction((speed * profile, 0.0))},
             forces={"robot": "interface|clamp"}, rigid_motion=free_body)
     else:
