@@ -239,6 +239,12 @@ def marker_points(c: Config) -> dict[str, tuple[float, float]]:
     return out
 
 
+def marker_arclength(c: Config) -> np.ndarray:
+    """The markers' reference distances from A1 along the midline (``MARKERS`` order, m)."""
+    x = np.array([marker_points(c)[m][0] for m in MARKERS])
+    return x - x[0]
+
+
 def midline_points(c: Config, spacing: float = 0.01) -> np.ndarray:
     """Sample points of the lateral velocity field along the midline, head to tail tip."""
     x0 = connector_x(c)[0]
@@ -694,8 +700,7 @@ def wave_quantities(series: dict, c: Config, wave_modes=(2, 3)) -> dict[str, flo
     """
     from workbench.modes import decompose, travelling_wavelength
 
-    pos = np.array([marker_points(c)[m][0] for m in MARKERS])
-    pos = pos - pos[0]
+    pos = marker_arclength(c)
     out = {}
     for suffix, prefix in (("", "vlat_"), ("_fluid", "vfld_")):
         keys = (f"wavelength_ratio{suffix}", f"wavelength_ratio{suffix}_with_tail")

@@ -219,8 +219,8 @@ def marker_phase_wavelength(res, params) -> float | None:
     if c is None:
         return None
     ts, Y, _ = se.markers_at(res.series, c, c.discarded_cycles * c.period)
-    pos = np.array([se.marker_points(c)[m][0] for m in se.MARKERS])
-    body = travelling_wavelength(pos[:-1] - pos[0], Y[:-1], ts, c.frequency) / c.body_length
+    pos = se.marker_arclength(c)
+    body = travelling_wavelength(pos[:-1], Y[:-1], ts, c.frequency) / c.body_length
     return body if np.isfinite(body) else None
 
 
