@@ -432,9 +432,9 @@ _FISH_2D_DISPLACEMENT = {**_FISH_2D, "solid_form": "displacement"}
 #: the force sweep's frequencies run beside 1 Hz (Fig. 12 spans 1-25 Hz; the paper's
 #: text singles out 10-18 Hz, where its simulation and experiment differ most)
 FISH_THRUST_FREQUENCIES = (5.0, 10.0, 15.0, 20.0, 25.0)
-#: the force sweep's runs repeated over 24 cycles, with how much six cycles' last one
-#: changed the tail
-FISH_THRUST_RUNGS = {15.0: "6 %", 20.0: "15 %"}
+#: the force sweep's runs repeated over 24 cycles (their six-cycle runs' tails still
+#: changed by more than 1 % over the last cycle)
+FISH_THRUST_RUNGS = (15.0, 20.0)
 
 FISH_CASES = (
     Case("fish_1hz_sine_3d", "robotic_fish", {**_FISH_3D, "frequency": 1.0, "waveform": "sine"},
@@ -492,9 +492,9 @@ FISH_CASES = (
     *(Case(f"fish_thrust_square_{f:g}hz_2d_cycles24", "robotic_fish",
            {**_FISH_2D, "frequency": f, **_SQUARE, "cycles": 24},
            {**_FISH_QUICK_SQUARE, "frequency": 1.0},
-           f"the cycles rung of fish_thrust_square_{f:g}hz_2d: 24 cycles instead of 6 (its "
-           f"tail's last cycle changed by {change})")
-      for f, change in FISH_THRUST_RUNGS.items()),
+           f"the cycles rung of fish_thrust_square_{f:g}hz_2d: 24 cycles instead of 6 (over "
+           "its last cycle the tail still changed by more than 1 %)")
+      for f in FISH_THRUST_RUNGS),
 )
 
 _TAIL_1HZ = {"experiment": 24.7, "simulation": 34.0}
@@ -916,6 +916,12 @@ FINDINGS = {
         "(the energy it carried in, 7.7e5 W/m, is what the directional term takes out); "
         "with the term the kinetic energy stays below 0.055 J/m. 98 of the 240 steps are "
         "halved at the switches (failed_steps)"),
+    "tail_1hz_square_3d": (
+        "36.87 mm, 1.20 times the 3D sine's 30.69 mm (the 2D section's ratio 1.31; the "
+        "square's fundamental is 4/pi = 1.27 times the sine's at the same swing), last "
+        "cycle's change 0.45 %: with the square drive the gap to the experiment grows from "
+        "+24 % to +49 %, so the waveform does not close it. 14 of the 240 steps are halved "
+        "at the switches, 4.79 Newton iterations and 0.51 factorisations per step"),
     "tail_1hz_sine_2d_hu_washizu": "the same run in the displacement form gives 29.88 mm "
                                    "(tail_1hz_sine_2d): the form is not the gap",
     "tail_1hz_sine_3d": (
