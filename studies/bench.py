@@ -10,9 +10,10 @@ Featflow reference, the relative error against the fine one, and the run's
 wall time (and the process's CPU time: on a shared machine the wall time
 includes waiting for a core), ndof, steps, Newton iterations and
 factorisations per step, and
-(unsteady cases) the ratio of the wall time per step to the irreducible
-work of a step -- one residual evaluation plus one solve with an existing
-factorisation, timed at the end of the same run.  This
+(unsteady cases) the wall time per simulated second beside the ratio of
+the wall time per step to the irreducible work of a step -- one residual
+evaluation plus one solve with an existing factorisation, timed at the end
+of the same run.  This
 is a benchmark, not a test: it reports, it does not judge.
 """
 
@@ -57,6 +58,7 @@ def bench_turek_hron(cases, extra: dict[str, str], progress: bool = True,
             if bar is not None:
                 bar.close()
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        simulated = res.metadata.get("t_end") if res is not None and not cfg.steady else None
         ref_old = th.reference_values(case, "turek_hron_2006")
         ref_fine = th.reference_values(case, "featflow_fine")
         has_fine = "featflow_fine" in th.REFERENCE["cases"][case]
@@ -77,15 +79,34 @@ def bench_turek_hron(cases, extra: dict[str, str], progress: bool = True,
                          "factorizations_per_step": res.metadata.get("factorizations_per_step")
                          if res else None,
                          "step_cost_ratio": res.metadata.get("step_cost_ratio") if res else None,
+                         "simulated_s": simulated,
+                         "wall_per_simulated_s": wall / simulated if simulated else None,
                          "status": res.status if res else "failed",
                          "params": res.params if res else {}})
     return rows
 
 
-def print_table(rows: list[dict], out=sys.stdout) -> None:
+def _with_simulated_time(row: dict) -> dict:
+    """A row written before the rows carried ``simulated_s``, with it (the run's
+    ``end_time``, or the case's default where the run kept it) and the wall time per
+    simulated second; steady cases get None."""
+    if "simulated_s" in row:
+        return row
+    from models import turek_hron as th
+
+    case = th.CASES.get(row.get("case"))
+    end = (row.get("params") or {}).get("end_time") or (case.end_time if case else None)
+    simulated = end if case is not None and not case.steady and end else None
+    wall = row.get("wall_time_s")
+    return {**row, "simulated_s": simulated,
+            "wall_per_simulated_s": wall / simulated if simulated and wall else None}
+
+
+def print_table(rows: list[dict], out=None) -> None:
+    out = out or sys.stdout  # the stream of the moment (not the one at import)
     head = (f"{'case':<5} {'quantity':<16} {'value':>12} {'ref 2006':>12} {'ref fine':>12} "
             f"{'error':>8} {'wall s':>8} {'ndof':>7} {'steps':>6} {'newton/st':>9} {'fact/st':>7} "
-            f"{'cost/irr':>8}")
+            f"{'cost/irr':>8} {'wall/sim s':>10}")
     print(head, file=out)
     print("-" * len(head), file=out)
     for r in rows:
@@ -95,14 +116,15 @@ def print_table(rows: list[dict], out=sys.stdout) -> None:
               f"{r['wall_time_s']:>8.2f} {_fmt(r['ndof'], 'd'):>7} {_fmt(r['steps'], 'd'):>6} "
               f"{_fmt(r['newton_per_step'], '.2f'):>9} "
               f"{_fmt(r['factorizations_per_step'], '.3f'):>7} "
-              f"{_fmt(r['step_cost_ratio'], '.2f'):>8}", file=out)
+              f"{_fmt(r['step_cost_ratio'], '.2f'):>8} "
+              f"{_fmt(r.get('wall_per_simulated_s'), '.1f'):>10}", file=out)
 
 
 def markdown_table(rows: list[dict]) -> str:
     """The rows as a Markdown table (for the README), one line per quantity."""
     lines = ["| case | quantity | value | ref 2006 | ref fine | error | wall | steps | "
-             "Newton/step | fact./step | cost/irreducible |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "Newton/step | fact./step | cost/irreducible | wall per simulated s |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     seen = set()
     for r in rows:
         first = r["case"] not in seen
@@ -112,7 +134,8 @@ def markdown_table(rows: list[dict]) -> str:
         wall = f"{r['wall_time_s'] / 60:.1f} min" + (f" ({cpu / 60:.1f} CPU)" if cpu else "")
         run = ([wall, _fmt(r["steps"], "d"),
                 _fmt(r["newton_per_step"], ".2f"), _fmt(r["factorizations_per_step"], ".3f"),
-                _fmt(r["step_cost_ratio"], ".2f")] if first else [""] * 5)
+                _fmt(r["step_cost_ratio"], ".2f"),
+                _fmt(r.get("wall_per_simulated_s"), ".1f")] if first else [""] * 6)
         lines.append("| " + " | ".join([r["case"] if first else "", r["quantity"],
                                         _fmt(r["value"]), _fmt(r["ref_2006"]),
                                         _fmt(r["ref_fine"]), err] + run) + " |")
@@ -141,7 +164,7 @@ def _main(args) -> int:
     extra = parse_sets(args.set)
     if args.from_json:
         with open(args.from_json) as f:
-            rows = json.load(f)
+            rows = [_with_simulated_time(r) for r in json.load(f)]
     else:
         common.check_params(args.scene, [{**extra, "case": c} for c in cases])
         rows = bench_turek_hron(cases, extra, progress=not args.quiet, out_dir=args.out)

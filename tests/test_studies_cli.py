@@ -65,3 +65,35 @@ def test_the_accuracy_studys_tolerance_ladder_refuses_bad_input(argv, named, tmp
     err = capsys.readouterr().err
     assert named in err and "Traceback" not in err
     assert not any(tmp_path.iterdir())
+
+
+def test_the_benchmark_quotes_an_unsteady_runs_cost_per_simulated_second(tmp_path, capsys):
+    """Rows written before they carried the simulated time get it from the case's end
+    time (or the run's own), and a steady case has none."""
+    import json
+
+    from studies import bench
+
+    rows = [{"case": "FSI3", "quantity": "uy_A_amplitude", "value": 0.0347, "ref_2006": None,
+             "ref_fine": None, "rel_error": None, "wall_time_s": 650.0, "ndof": 1, "steps": 1,
+             "newton_per_step": 2.0, "factorizations_per_step": 0.5, "step_cost_ratio": 11.0,
+             "status": "succeeded", "params": {"case": "FSI3", "end_time": 0.0}},
+            {"case": "FSI2", "quantity": "uy_A_amplitude", "value": 0.08, "ref_2006": None,
+             "ref_fine": None, "rel_error": None, "wall_time_s": 100.0, "ndof": 1, "steps": 1,
+             "newton_per_step": 2.0, "factorizations_per_step": 0.5, "step_cost_ratio": 9.0,
+             "status": "succeeded", "params": {"case": "FSI2", "end_time": 4.0}},
+            {"case": "FSI1", "quantity": "drag", "value": 14.3, "ref_2006": None,
+             "ref_fine": None, "rel_error": None, "wall_time_s": 10.0, "ndof": 1, "steps": 1,
+             "newton_per_step": None, "factorizations_per_step": None, "step_cost_ratio": None,
+             "status": "succeeded", "params": {"case": "FSI1"}}]
+    path = tmp_path / "old.json"
+    path.write_text(json.dumps(rows))
+    out = tmp_path / "new.json"
+    assert bench.main(["turek_hron", "--from-json", str(path), "--json", str(out)]) == 0
+    table = capsys.readouterr().out
+    assert "wall/sim s" in table
+    written = {r["case"]: r for r in json.loads(out.read_text())}
+    assert written["FSI3"]["simulated_s"] == 6.5  # the case's default end time
+    assert written["FSI3"]["wall_per_simulated_s"] == pytest.approx(100.0)
+    assert written["FSI2"]["wall_per_simulated_s"] == pytest.approx(25.0)  # the run's own
+    assert written["FSI1"]["wall_per_simulated_s"] is None
