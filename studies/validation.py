@@ -888,7 +888,9 @@ FINDINGS = {
         "and 117 mN at 10-25 Hz); six cycles leave the tail's last cycle changing by 3-15 % "
         "above 1 Hz (last_cycle_change). At 20 Hz, 24 cycles (the rung) give 64.9 mN, "
         "+4.3 % from six cycles' 62.2 mN, and a tail of 2.23 mm against 2.84 mm (last "
-        "cycle's change 1.1 %): the force settles sooner than the tail "
+        "cycle's change 1.1 %): the force settles sooner than the tail. At 15 Hz, 24 cycles "
+        "give 214.6 mN, -2.9 % from six cycles' 221.1 mN (cycle means 205-222 mN from the "
+        "second cycle on), and a tail of 7.49 mm against 7.77 mm "
         "(docs/scenes/robotic_fish.md, 'The force sweep's square drive')"),
     "dP_ave_max_ramp01s": (
         "in progress, from the run's checkpoint at t = 22 ms (23 of its 100 steps): dP_ave "
