@@ -80,23 +80,23 @@ def bench_turek_hron(cases, extra: dict[str, str], progress: bool = True,
                          if res else None,
                          "step_cost_ratio": res.metadata.get("step_cost_ratio") if res else None,
                          "simulated_s": simulated,
-                         "wall_per_simulated_s": wall / simulated if simulated else None,
                          "status": res.status if res else "failed",
                          "params": res.params if res else {}})
-    return rows
+    return [_with_cost_per_simulated_second(r) for r in rows]
 
 
-def _with_simulated_time(row: dict) -> dict:
-    """A row written before the rows carried ``simulated_s``, with it (the run's
-    ``end_time``, or the case's default where the run kept it) and the wall time per
-    simulated second; steady cases get None."""
-    if "simulated_s" in row:
-        return row
-    from models import turek_hron as th
+def _with_cost_per_simulated_second(row: dict) -> dict:
+    """``row`` with its wall time per simulated second (None for a steady case).
 
-    case = th.CASES.get(row.get("case"))
-    end = (row.get("params") or {}).get("end_time") or (case.end_time if case else None)
-    simulated = end if case is not None and not case.steady and end else None
+    A row written before the rows carried ``simulated_s`` gets it from the run's
+    ``end_time``, or the case's default where the run kept it."""
+    simulated = row.get("simulated_s")
+    if "simulated_s" not in row:
+        from models import turek_hron as th
+
+        case = th.CASES.get(row.get("case"))
+        end = (row.get("params") or {}).get("end_time") or (case.end_time if case else None)
+        simulated = end if case is not None and not case.steady and end else None
     wall = row.get("wall_time_s")
     return {**row, "simulated_s": simulated,
             "wall_per_simulated_s": wall / simulated if simulated and wall else None}
@@ -164,7 +164,7 @@ def _main(args) -> int:
     extra = parse_sets(args.set)
     if args.from_json:
         with open(args.from_json) as f:
-            rows = [_with_simulated_time(r) for r in json.load(f)]
+            rows = [_with_cost_per_simulated_second(r) for r in json.load(f)]
     else:
         common.check_params(args.scene, [{**extra, "case": c} for c in cases])
         rows = bench_turek_hron(cases, extra, progress=not args.quiet, out_dir=args.out)
