@@ -78,6 +78,11 @@ GRAVITY_SPLITS = 10
 #: first); in 3D the full weight and its half each failed after 20-25 s, its quarter after
 #: 30 iterations (372 s), where 1/256 converged in 18 and the next ones in 4.
 GRAVITY_FIRST_INCREMENT = 2.0**-8
+#: Relative Newton tolerance of the gravity step's increments short of the full weight
+#: (stepping stones; the last increment is solved to ``newton_rtol``): measured on the
+#: eleven-chamber section, 308 Newton iterations and 127 factorisations against 501 and 162
+#: at ``newton_rtol`` (1e-8), 96 s against 121 s, the same tip to 4e-10 m.
+GRAVITY_INCREMENT_RTOL = 1e-6
 #: Newton iterations a gravity step is expected to take (for the choice to compile integrands).
 GRAVITY_SOLVES = 500
 
@@ -840,7 +845,8 @@ def run(config: Config, progress=None, out_dir=None, context=None):
     def initial(log):
         static = build_problem(config, mesh, steady=True, air_as_solid=True)
         solve_steady(static, log, max_splits=GRAVITY_SPLITS, grow=True,
-                     first_increment=GRAVITY_FIRST_INCREMENT)
+                     first_increment=GRAVITY_FIRST_INCREMENT,
+                     increment_rtol=GRAVITY_INCREMENT_RTOL)
         _copy_state(static, problem)
         problem.relax_extension()
         d = problem.component("d")

@@ -154,6 +154,44 @@ def test_load_continuation_from_a_first_increment_reaches_the_same_equilibrium()
     assert np.max(np.abs(x_started - x_halved)) < 1e-6 * np.max(np.abs(x_halved))
 
 
+def _logging(solve, residuals: list):
+    """``solve`` that appends each solve's residual history to ``residuals``."""
+    def logged(**kw):
+        stats = solve(**kw)
+        residuals.append(stats.residuals)
+        return stats
+    return logged
+
+
+def test_looser_intermediate_increments_reach_the_same_equilibrium():
+    """A continuation whose increments short of the load are solved to 1e-6 (the last to
+    rtol) takes fewer Newton iterations to the same equilibrium (the pneunet gravity step's
+    GRAVITY_INCREMENT_RTOL)."""
+    import numpy as np
+
+    from models import turek_hron as th
+    from workbench.params import make_config
+    from workbench.timestepping import SolveLog, solve_steady
+
+    config = make_config(th.Config, {"case": "CSM1", "order": 2})
+    runs = {}
+    for increment_rtol in (None, 1e-6):
+        _, problem = th.build(config)
+        log = SolveLog()
+        residuals = []
+        problem.newton.solve = _logging(problem.newton.solve, residuals)
+        solve_steady(problem, log, grow=True, first_increment=1.0 / 8,
+                     increment_rtol=increment_rtol)
+        runs[increment_rtol] = (log, np.array(problem.gfu.vec), residuals)
+    (tight, x_tight, _), (loose, x_loose, histories) = runs[None], runs[1e-6]
+    assert len(histories) > 2  # several increments
+    for history in histories[:-1]:
+        assert history[-1] <= 1e-6 * history[0] < history[-2]
+    assert histories[-1][-1] <= 1e-8 * histories[-1][0]
+    assert loose.newton_iterations < tight.newton_iterations
+    assert np.max(np.abs(x_loose - x_tight)) < 1e-6 * np.max(np.abs(x_tight))
+
+
 def test_steady_solid_residual_and_jacobian_from_the_energy_match_the_stress_power():
     """A steady solid-only problem assembles its elastic terms as the energy's variation;
     they are the stress power P(F) : grad z and its linearisation, to round-off."""

@@ -83,7 +83,8 @@ EASY_ITERATIONS = 6
 
 
 def solve_steady(problem, log: SolveLog, max_splits: int = 4, grow: bool = False,
-                 predict: bool = True, first_increment: float = 1.0) -> None:
+                 predict: bool = True, first_increment: float = 1.0,
+                 increment_rtol: float | None = None) -> None:
     """Steady Newton solve, with load continuation if the full load diverges.
 
     The loads (prescribed velocities, body forces, active strains through
@@ -102,7 +103,10 @@ def solve_steady(problem, log: SolveLog, max_splits: int = 4, grow: bool = False
     against 2 160 and 961 without, 112 s against 384 s, the same tip to 1e-9 m.
     ``first_increment`` (a power of two, with ``grow``) starts the
     continuation at that fraction of the load instead of halving down to it
-    through failed solves.
+    through failed solves.  ``increment_rtol``: the increments short of the
+    full load, stepping stones, are solved to this tolerance relative to
+    their start instead of the Newton settings' ``rtol`` (the last one
+    always to ``rtol``).
     """
     done, inc, splits = 0.0, first_increment, 0
     previous = None  # (load, state) converged before the last one
@@ -120,7 +124,10 @@ def solve_steady(problem, log: SolveLog, max_splits: int = 4, grow: bool = False
         problem.b.Assemble()
         smallest = inc <= 0.5**max_splits
         try:  # a Newton restart only for the smallest increment: halving is the cheaper remedy
-            stats = problem.solve_current(restart=smallest)
+            stats = (problem.newton.solve(time=problem.time.Get(), rtol=increment_rtol,
+                                          restart=smallest)
+                     if increment_rtol is not None and target < 1.0
+                     else problem.solve_current(restart=smallest))
         except NewtonDivergence as err:
             if smallest:
                 raise
