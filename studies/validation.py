@@ -893,16 +893,16 @@ FINDINGS = {
         "second cycle on), and a tail of 7.49 mm against 7.77 mm "
         "(docs/scenes/robotic_fish.md, 'The force sweep's square drive')"),
     "dP_ave_max_ramp01s": (
-        "in progress, from the run's checkpoint at t = 22 ms (23 of its 100 steps): dP_ave "
-        "rose to 3 860 Pa at t = 17 ms (inlet 8.5 kPa) and has fallen since (3 560 Pa at "
-        "22 ms), 2.6 times the paper's 1 500 Pa"),
+        "in progress, from the run's checkpoint at t = 29 ms (29 of its 100 steps): dP_ave "
+        "rose to 3 860 Pa at t = 17 ms (inlet 8.5 kPa) and has fallen since (3 120 Pa at "
+        "29 ms), 2.6 times the paper's 1 500 Pa"),
     "dP_first_min_ramp01s": (
-        "in progress, from the run's checkpoint at t = 22 ms: dP_first has stayed "
-        "positive, 1.66-1.74 kPa from 13 ms on (the first chamber's walls below the "
+        "in progress, from the run's checkpoint at t = 29 ms: dP_first has stayed "
+        "positive, 1.50-1.74 kPa from 13 ms on (the first chamber's walls below the "
         "inlet's pressure; the paper's are above it)"),
     "inflation_lead_ramp01s": (
-        "in progress, from the run's checkpoint at t = 22 ms: the last chamber's volume "
-        "has grown by 24 % and the first's by 15 %, the last ahead as in the paper"),
+        "in progress, from the run's checkpoint at t = 29 ms: the last chamber's volume "
+        "has grown by 34 % and the first's by 19 %, the last ahead as in the paper"),
     "tail_1hz_square_2d": (
         "39.21 mm in the displacement form against 39.05 mm in the Hu-Washizu one "
         "(tail_1hz_square_2d_hu_washizu, +0.4 %): the form is not the gap. With the "
