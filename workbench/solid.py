@@ -344,7 +344,10 @@ class ContactTerms:
             n = area_vector(d, mesh.dim, outward_normal(mesh, c.master, materials))
             n = n / sqrt(InnerProduct(n, n))  # the master's current outward normal
             g = InnerProduct(X + d - (X.Other() + d.Other()), n)
-            cb.AddIntegrator(IfPos(g, c.stiffness * g, 0.0) * InnerProduct(n, w - w.Other()))
+            # flattened (Compile()): as an expression tree the pair elements cost a
+            # Jacobian assembly 15 times as much (docs/performance.md)
+            cb.AddIntegrator((IfPos(g, c.stiffness * g, 0.0)
+                              * InnerProduct(n, w - w.Other())).Compile())
             self.pairs.append((cb, c))
         self.ties = []
         if ties and mesh.dim != 2:
@@ -352,7 +355,7 @@ class ContactTerms:
         for t in ties:  # paired once, in the reference configuration
             cb = ContactBoundary(mesh.Boundaries(t.master), mesh.Boundaries(t.minion),
                                  volume=False)
-            cb.AddIntegrator(t.stiffness * _tie_variation(X, d, w))
+            cb.AddIntegrator((t.stiffness * _tie_variation(X, d, w)).Compile())  # as above
             cb.Update(d_state, form, order, t.search_distance)  # d_state: the reference
             self.ties.append(cb)
 
