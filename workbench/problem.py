@@ -624,17 +624,19 @@ class MonolithicProblem:
             self.contact.update(self.component("d"))
             self.newton.invalidate(pattern=True)  # new pairs: a new Jacobian, maybe a new pattern
 
-    def solve_current(self, step: int = 0, restart: bool = True):
+    def solve_current(self, step: int = 0, restart: bool = True, rtol: float | None = None):
         """Newton solve at the current time level; returns :class:`NewtonStats`.
 
         Time steps after the first (``step >= 2``, extrapolated start) use the
-        Newton settings' ``step_rtol``; ``restart`` as in
+        Newton settings' ``step_rtol``; a given ``rtol`` (relative to the start)
+        overrides the tolerance; ``restart`` as in
         :meth:`~workbench.newton.Newton.solve`.
         """
         settings = self.newton.settings
-        later = step >= 2 and (self._extrapolating
-                               or (self._later and settings.start == "last_level"))
-        rtol = settings.step_rtol if later else None
+        later = rtol is None and step >= 2 and (
+            self._extrapolating or (self._later and settings.start == "last_level"))
+        if later:
+            rtol = settings.step_rtol
         reference = self._step_reference if later else None
         try:
             return self.newton.solve(time=self.time.Get(), step=step, rtol=rtol,
@@ -647,4 +649,5 @@ class MonolithicProblem:
             self._extrapolating = False
             self._start_from(self.gfu_old.vec)
             self.newton.invalidate()
-            return self.newton.solve(time=self.time.Get(), step=step, restart=restart)
+            return self.newton.solve(time=self.time.Get(), step=step,
+                                     rtol=None if later else rtol, restart=restart)

@@ -124,10 +124,8 @@ def solve_steady(problem, log: SolveLog, max_splits: int = 4, grow: bool = False
         problem.b.Assemble()
         smallest = inc <= 0.5**max_splits
         try:  # a Newton restart only for the smallest increment: halving is the cheaper remedy
-            stats = (problem.newton.solve(time=problem.time.Get(), rtol=increment_rtol,
-                                          restart=smallest)
-                     if increment_rtol is not None and target < 1.0
-                     else problem.solve_current(restart=smallest))
+            stats = problem.solve_current(
+                restart=smallest, rtol=increment_rtol if target < 1.0 else None)
         except NewtonDivergence as err:
             if smallest:
                 raise
