@@ -154,3 +154,37 @@ def test_a_tie_resists_opening_and_sliding_its_gap_and_not_a_rigid_rotation_of_a
         th = math.radians(degrees)
         d.Set(CF((cos(th) * x - sin(th) * y - x, sin(th) * x + cos(th) * y - y)))
         assert r.residual_norm() < 1e-9 * abs(lift)
+
+
+def test_new_contact_pairs_keep_the_factorisation_and_refactorise_an_unchanged_pattern():
+    """Finding the pairs anew gives the form a new matrix even where the pairs are the
+    same; the kept factorisation stays the iteration's Jacobian, and the next refresh
+    refactorises it numerically, with corrections equal to a new factorisation's."""
+    from ngsolve import Norm
+
+    problem = _strips(contact=(PenaltyContact("roof", "floor", stiffness=40.0,
+                                              search_distance=0.15),))
+    from ngsolve import IfPos, y
+
+    # the upper strip pushed 0.01 into the lower one: the pairs carry a force
+    problem.component("d").Set(CF((0.0, -0.11 * IfPos(y - 0.25, 1.0, 0.0))))
+    problem.update_state_loads()
+    nw = problem.newton
+    nw.factorize()
+    kept, matrix = nw._factorization, nw.a.mat
+    problem.update_state_loads()  # the same configuration: the same pairs
+    assert nw.inv is kept
+    nw.factorize()
+    assert nw.a.mat is not matrix  # NGSolve reallocated it ...
+    assert nw._factorization is kept  # ... and the kept analysis was refactorised
+    nw.residual_norm()
+    du = nw._r.CreateVector()
+    nw.apply_inverse(nw._r, du)
+    assert Norm(du) > 0
+    nw.invalidate(pattern=True)
+    nw.factorize()
+    assert nw._factorization is not kept
+    fresh = du.CreateVector()
+    nw.apply_inverse(nw._r, fresh)
+    fresh.data -= du
+    assert Norm(fresh) <= 1e-10 * Norm(du)

@@ -144,7 +144,7 @@ class Newton:
     first correction were not solved at all (residual of the size of the rows
     themselves, a 16 m correction of the mesh displacement, NaN in the next
     residual); equilibrated they are solved to 1e-27 and the correction is
-    1.5e-8 m.  After :meth:`factorize`, ``a.mat`` holds ``D J``.
+    1.5e-8 m.  After :meth:`factorize`, the factorised matrix holds ``D J``.
     """
 
     def __init__(self, a, rhs, x, freedofs, solver: str, settings: NewtonSettings | None = None,
@@ -206,18 +206,25 @@ class Newton:
     def factorize(self) -> None:
         """Assemble the Jacobian at the current iterate and factorise it.
 
-        A Jacobian with the sparsity of the last factorisation (the same matrix
-        object with the same number of entries) is refactorised numerically
-        only, reusing the solver's ordering and symbolic analysis (``Update``):
-        for MKL PARDISO on the FSI3 Jacobian (k = 3, 54k unknowns) 0.2 s against
-        1.6 s for a new factorisation; UMFPACK gains little.
+        A Jacobian with the sparsity of the last factorisation is refactorised
+        numerically only, reusing the solver's ordering and symbolic analysis
+        (``Update``): for MKL PARDISO on the FSI3 Jacobian (k = 3, 54k unknowns)
+        0.2 s against 1.6 s for a new factorisation; UMFPACK gains little.  The
+        same sparsity in a new matrix object (a form whose contact pairs were
+        found anew reallocates its matrix, whether or not the pairs changed) is
+        copied into the factorised matrix and refactorised so too.
         """
         t0 = perf_counter()
         self.a.AssembleLinearization(self.x.vec)
         mat = self.a.mat
-        # the kept reference makes pybind11 hand back the same wrapper for the same matrix
-        same_pattern = (self._factorization is not None and mat is self._pattern[0]
-                        and mat.nze == self._pattern[1])
+        same_pattern = False
+        if self._factorization is not None:
+            kept = self._pattern[0]
+            # the kept reference makes pybind11 hand back the same wrapper for the same matrix
+            same_pattern = mat is kept or _same_sparsity(mat, kept)
+            if same_pattern and mat is not kept:
+                np.asarray(kept.CSR()[0])[:] = np.asarray(mat.CSR()[0])
+                mat = kept
         if self.linear is not None:
             if not same_pattern:
                 self._linear_pos = _positions_within(mat, self.linear)
@@ -289,7 +296,7 @@ class Newton:
         target = LINEAR_RTOL * Norm(res)
         previous = math.inf
         for _ in range(MAX_REFINEMENT):
-            res.data = b - self.a.mat * out
+            res.data = b - self._pattern[0] * out  # the factorised D J
             res.data = self._proj_solve * res
             size = Norm(res)
             if size <= target or size > 0.5 * previous:  # accurate, or refinement stagnates
@@ -591,6 +598,16 @@ def gmres(apply, b: np.ndarray, rtol: float, maxiter: int) -> tuple[np.ndarray, 
             break
         basis.append(w / hess[k + 1, k])
     return np.column_stack(basis[:k + 1]) @ y, rel, k + 1
+
+
+def _same_sparsity(a, b) -> bool:
+    """Whether the sparse matrices ``a`` and ``b`` have the same pattern (rows and columns)."""
+    if a.nze != b.nze or a.height != b.height:
+        return False
+    _, ca, ra = a.CSR()
+    _, cb, rb = b.CSR()
+    return bool(np.array_equal(np.asarray(ra), np.asarray(rb))
+                and np.array_equal(np.asarray(ca), np.asarray(cb)))
 
 
 def _positions_within(mat, part) -> np.ndarray:

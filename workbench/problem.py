@@ -621,8 +621,9 @@ class MonolithicProblem:
         if self.pair_loads is not None:
             self.pair_loads.update(self.component("d", old=old))
         if self.contact is not None and self.contact.pairs:
+            # the kept factorisation stays the iteration's Jacobian (its refresh rule decides);
+            # the next refresh finds whether the pairs changed the pattern
             self.contact.update(self.component("d"))
-            self.newton.invalidate(pattern=True)  # new pairs: a new Jacobian, maybe a new pattern
 
     def solve_current(self, step: int = 0, restart: bool = True, rtol: float | None = None):
         """Newton solve at the current time level; returns :class:`NewtonStats`.
