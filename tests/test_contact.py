@@ -77,18 +77,23 @@ def test_penalty_contact_stops_the_fingers_at_touching():
     print(f"penalty contact: smallest gap {g:.3e} (penalty {20 * E / 0.35:.3g})")
 
 
-def _strips(contact=(), ties=()):
-    """Two strips, 0.1 apart: the lower one's top ``floor`` faces the upper one's ``roof``."""
+def _strips(contact=(), ties=(), clamped=False):
+    """Two strips, 0.1 apart: the lower one's top ``floor`` faces the upper one's ``roof``;
+    ``clamped``: the lower one's bottom and the upper one's top held (a Jacobian without
+    rigid motions)."""
     lower = MoveTo(0, 0).Rectangle(1, 0.2).Face()
     lower.edges.Max(Y).name = "floor"
     upper = MoveTo(0, 0.3).Rectangle(1, 0.2).Face()
     upper.edges.Min(Y).name = "roof"
+    if clamped:
+        lower.edges.Min(Y).name = upper.edges.Max(Y).name = "held"
     shape = Glue([lower, upper])
     shape.faces.name = "solid"
     mesh = Mesh(OCCGeometry(shape, dim=2).GenerateMesh(maxh=0.1))
     mesh.Curve(2)
     solid = SolidModel({"solid": NeoHooke.from_young(E, 0.3)}, contact=contact, ties=ties)
-    return MonolithicProblem(mesh, order=2, solid=solid, steady=True)
+    bcs = BoundaryConditions(displacement_dirichlet="held") if clamped else None
+    return MonolithicProblem(mesh, order=2, solid=solid, bcs=bcs, steady=True)
 
 
 def _tied_strips(stiffness: float):
@@ -163,7 +168,7 @@ def test_new_contact_pairs_keep_the_factorisation_and_refactorise_an_unchanged_p
     from ngsolve import Norm
 
     problem = _strips(contact=(PenaltyContact("roof", "floor", stiffness=40.0,
-                                              search_distance=0.15),))
+                                              search_distance=0.15),), clamped=True)
     from ngsolve import IfPos, y
 
     # the upper strip pushed 0.01 into the lower one: the pairs carry a force
@@ -188,3 +193,4 @@ def test_new_contact_pairs_keep_the_factorisation_and_refactorise_an_unchanged_p
     nw.apply_inverse(nw._r, fresh)
     fresh.data -= du
     assert Norm(fresh) <= 1e-10 * Norm(du)
+
