@@ -160,7 +160,7 @@ class Newton:
         self.settings = settings or NewtonSettings()
         self.inv = None  # the factorisation the iteration uses; None: refresh first
         self._factorization = None  # kept for numeric refactorisation of the same pattern
-        self._pattern = None
+        self._factorized = None  # the matrix (D J) of the kept factorisation
         self._proj = Projector(freedofs, True)
         vec = x.vec
         self._r = vec.CreateVector()
@@ -219,7 +219,7 @@ class Newton:
         mat = self.a.mat
         same_pattern = False
         if self._factorization is not None:
-            kept = self._pattern[0]
+            kept = self._factorized
             # the kept reference makes pybind11 hand back the same wrapper for the same matrix
             same_pattern = mat is kept or _same_sparsity(mat, kept)
             if same_pattern and mat is not kept:
@@ -236,7 +236,7 @@ class Newton:
             dofs = self.freedofs if self.coupling is None else self.coupling
             self._factorization = factorize(mat, dofs, self.solver,
                                             self.a.space.mesh.dim)
-            self._pattern = (mat, mat.nze)
+            self._factorized = mat
         self.inv = self._factorization
         self._stale = False
         self.secant.clear()
@@ -296,7 +296,7 @@ class Newton:
         target = LINEAR_RTOL * Norm(res)
         previous = math.inf
         for _ in range(MAX_REFINEMENT):
-            res.data = b - self._pattern[0] * out  # the factorised D J
+            res.data = b - self._factorized * out
             res.data = self._proj_solve * res
             size = Norm(res)
             if size <= target or size > 0.5 * previous:  # accurate, or refinement stagnates
@@ -361,7 +361,7 @@ class Newton:
         self.inv = None
         self.secant.clear()
         if pattern:
-            self._factorization = self._pattern = None
+            self._factorization = self._factorized = None
 
     def solve(self, *, time: float = 0.0, step: int = 0, rtol: float | None = None,
               restart: bool = True, reference: float | None = None) -> NewtonStats:
