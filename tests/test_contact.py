@@ -165,12 +165,10 @@ def test_new_contact_pairs_keep_the_factorisation_and_refactorise_an_unchanged_p
     """Finding the pairs anew gives the form a new matrix even where the pairs are the
     same; the kept factorisation stays the iteration's Jacobian, and the next refresh
     refactorises it numerically, with corrections equal to a new factorisation's."""
-    from ngsolve import Norm
+    from ngsolve import IfPos, Norm, y
 
     problem = _strips(contact=(PenaltyContact("roof", "floor", stiffness=40.0,
                                               search_distance=0.15),), clamped=True)
-    from ngsolve import IfPos, y
-
     # the upper strip pushed 0.01 into the lower one: the pairs carry a force
     problem.component("d").Set(CF((0.0, -0.11 * IfPos(y - 0.25, 1.0, 0.0))))
     problem.update_state_loads()
@@ -193,4 +191,3 @@ def test_new_contact_pairs_keep_the_factorisation_and_refactorise_an_unchanged_p
     nw.apply_inverse(nw._r, fresh)
     fresh.data -= du
     assert Norm(fresh) <= 1e-10 * Norm(du)
-

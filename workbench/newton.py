@@ -217,14 +217,12 @@ class Newton:
         t0 = perf_counter()
         self.a.AssembleLinearization(self.x.vec)
         mat = self.a.mat
-        same_pattern = False
-        if self._factorization is not None:
-            kept = self._factorized
-            # the kept reference makes pybind11 hand back the same wrapper for the same matrix
-            same_pattern = mat is kept or _same_sparsity(mat, kept)
-            if same_pattern and mat is not kept:
-                np.asarray(kept.CSR()[0])[:] = np.asarray(mat.CSR()[0])
-                mat = kept
+        kept = self._factorized if self._factorization is not None else None
+        # the kept reference makes pybind11 hand back the same wrapper for the same matrix
+        if kept is not None and mat is not kept and _same_sparsity(mat, kept):
+            np.asarray(kept.CSR()[0])[:] = np.asarray(mat.CSR()[0])
+            mat = kept
+        same_pattern = kept is not None and mat is kept
         if self.linear is not None:
             if not same_pattern:
                 self._linear_pos = _positions_within(mat, self.linear)
