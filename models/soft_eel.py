@@ -401,6 +401,58 @@ def drive_wavelength(c: Config, samples: int = 1200) -> float:
                                  c.frequency)
 
 
+HOLDS = ("free", "clamped")
+
+
+def kinematic_wavelength(c: Config, hold: str = "free", samples: int = 1200,
+                         per_segment: int = 40) -> float:
+    """Wavelength (m, A1-A7) of the midline a body would swing at if each segment's
+    curvature followed its drive, left minus right activation, and nothing else bent it.
+
+    The small-angle midline y(s, t) is the curvature integrated twice from A1, the
+    tail behind A7 straight.  ``hold="clamped"``: A1's position and slope are held
+    (the quasi-static response of a cantilever to the muscles' couples).
+    ``hold="free"``: the rigid motion is removed as the paper's rigid motion
+    suppression does (Sec. 2.4): the solid's mean lateral displacement and its first
+    moment vanish, the backbone's area spread along it and each connector's lumped at
+    its Ai; this is also how an inertia-held free body moves.  The markers A1-A7 are
+    then fitted as the body's wave is (:func:`workbench.modes.travelling_wavelength`);
+    the result does not depend on the curvature's amplitude.
+    """
+    from workbench.modes import travelling_wavelength
+
+    if hold not in HOLDS:
+        raise InputError("hold", hold, f"one of {', '.join(HOLDS)}")
+    t = np.arange(samples) * c.period / samples
+    L = c.segment_length
+    kappa = np.array([activation(i, "L", t, c.frequency, c.rise_fraction, c.segment_lag)
+                      - activation(i, "R", t, c.frequency, c.rise_fraction, c.segment_lag)
+                      for i in range(1, SEGMENTS + 1)])
+    n_body = SEGMENTS * per_segment
+    n_tail = max(1, int(round(per_segment * c.tail_length / L)))
+    s = np.concatenate([np.linspace(0.0, SEGMENTS * L, n_body + 1),
+                        SEGMENTS * L + np.linspace(0.0, c.tail_length, n_tail + 1)[1:]])
+    mid = 0.5 * (s[1:] + s[:-1])
+    k = np.where((mid < SEGMENTS * L)[:, None],
+                 kappa[np.minimum((mid // L).astype(int), SEGMENTS - 1)], 0.0)
+    ds = np.diff(s)[:, None]
+    slope = np.vstack([np.zeros((1, samples)), np.cumsum(k * ds, axis=0)])
+    y = np.vstack([np.zeros((1, samples)),
+                   np.cumsum(0.5 * (slope[1:] + slope[:-1]) * ds, axis=0)])
+    if hold == "free":
+        w = c.backbone_thickness * np.gradient(s)
+        for xi in L * np.arange(SEGMENTS + 1):
+            w[np.argmin(abs(s - xi))] += 2 * c.connector_half_width * c.connector_width
+        M = np.array([[w.sum(), w @ s], [w @ s, w @ s**2]])
+        y0, theta0 = np.linalg.solve(M, np.array([w @ y, (w * s) @ y]))
+        y = y - y0 - np.outer(s, theta0)
+    pos = marker_arclength(c)[:-1]
+    j = np.clip(np.searchsorted(s, pos), 1, len(s) - 1)
+    a = ((pos - s[j - 1]) / (s[j] - s[j - 1]))[:, None]
+    Y = (1 - a) * y[j - 1] + a * y[j]
+    return travelling_wavelength(pos, Y, t, c.frequency)
+
+
 def _materials(c: Config, E: float, F_ref=None) -> dict:
     """Region to material; ``F_ref`` the stress-free state's deformation gradient onto a
     remeshed robot (:class:`~workbench.materials.Predeformed`)."""

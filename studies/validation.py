@@ -155,6 +155,19 @@ def drive_wavelength_ratio(res, params) -> float:
     return se.drive_wavelength(c) / c.body_length
 
 
+def kinematic_wavelength_ratio(hold: str) -> Measure:
+    """The wave over the body length A1-A7 that the run's drive gives a body whose
+    segments bend as their activations do, held ``hold``
+    (:func:`models.soft_eel.kinematic_wavelength`): what the body's wave is compared
+    with to see whether the body follows its drive."""
+    def measure(res, params):
+        from models import soft_eel as se
+
+        c = _eel_config(res)
+        return se.kinematic_wavelength(c, hold) / c.body_length
+    return measure
+
+
 def slip_ratio(res, params) -> float | None:
     """The run's swimming speed over its body wave's speed, U / (lambda f), lambda from
     ``wavelength_ratio`` times the body length A1-A7."""
@@ -639,7 +652,9 @@ EEL_CASES = (
 
 _WAVE_WHERE = "Sec. 3.2, text on Fig. 16 (markers A1-A7 from modes 2-3)"
 #: the excitation's own wavelength beside the body's
-_DRIVE = {"drive": drive_wavelength_ratio}
+_DRIVE = {"drive": drive_wavelength_ratio,
+          "kinematic_free": kinematic_wavelength_ratio("free"),
+          "kinematic_clamped": kinematic_wavelength_ratio("clamped")}
 _SCREEN = {"fluid_modes": quantity("wavelength_ratio_fluid"), **_DRIVE,
            "tail_amplitude_m": quantity("tail_amplitude"),
            "forward_force_N": quantity("mean_axial_force"), "largest_tail_m": largest("y_tail"),
@@ -817,16 +832,19 @@ FINDINGS = {
     **dict.fromkeys(
         ["wavelength_imposed", "wavelength_fluid_imposed", "wavelength_with_tail_imposed",
          "wavelength_self_propelled"],
-        "measured: the modelled body keeps a wave of at least its length whatever the "
-        "drive's: the drive's own wavelength (Fig. 5 read as a T/6 lag per segment; drive) "
-        "is A1-A7, 1.00, the body's 1.06-1.10 (1.09 self-propelled); with a T/3 lag (drive "
-        "0.50) the coarse body's is 1.39 (cycle 4: 1.06), with 10 N muscles (four times the "
-        "water's share) 1.10 against 1.01, and the stroke calibration reaches the wall in "
-        "the ramp (the eel_screen rows). No reading tried shortens it towards 0.63, which is "
-        "the experiment's markers on the simulation's temporal modes (Sec. 2.5, 3.2); the "
-        "paper says its robot's waves do not follow the excitation (Sec. 5). What sets the "
-        "model's long wave is not yet measured (docs/scenes/soft_eel.md, 'Validation: the "
-        "body wave and the speed')"),
+        "measured: the modelled body swings at its drive's kinematic wave. A body whose "
+        "segments bend exactly as their activations, held free (the paper's rigid motion "
+        "suppression; kinematic_free), has a wave of 1.00 body lengths A1-A7 at the T/6 lag "
+        "of Fig. 5 and 1.64 at a T/3 lag; the FSI bodies' are 1.06-1.10 (1.09 "
+        "self-propelled) and, on the coarse screen, 1.01 and 1.39. Clamped at the head and "
+        "quasi-static the same kinematics would stand (kinematic_clamped 5.9): at 0.9 Hz "
+        "the body's and the water's inertia, not the clamp, hold its rigid motion. Neither "
+        "Fig. 5 reading has a kinematic wave near 0.63, and the readings screened move the "
+        "body away from it (10 N muscles 1.10, 2.5 N 1.31 against 1.01; the stroke "
+        "calibration reaches the wall in the ramp; the eel_screen rows). The 0.63 is the "
+        "experiment's markers on the simulation's temporal modes (Sec. 2.5, 3.2), and the "
+        "paper says its robot's waves do not follow the excitation (Sec. 5): the model's "
+        "do (docs/scenes/soft_eel.md, 'Validation: the body wave and the speed')"),
     "swim_speed_09hz": (
         "the speed gap is the wavelength gap at the experiment's slip: the run's slip ratio "
         "U / (lambda f) is 0.131 on its 1.09-body-length wave, the experiment's 0.137 on "
@@ -873,8 +891,10 @@ FINDINGS = {
         "them. Over its last cycle the markers' own phases give 0.93 body lengths "
         "(marker_phase)"),
     "wavelength_screen_coarse_lag3": (
-        "the other reading of Fig. 5 (drive 0.50): the body does not follow it, 1.39 over "
-        "cycles 3-4 (1.06 from cycle 4, 1.59 fluid field) against the default's 1.01"),
+        "the other reading of Fig. 5 (drive 0.50): the markers do not show the half-body "
+        "wave, 1.39 over cycles 3-4 (1.06 from cycle 4, 1.59 fluid field) against the "
+        "default's 1.01; nor would a body bending exactly as driven (kinematic_free 1.64: "
+        "three segments per wave, seven markers)"),
     "wavelength_screen_coarse": (
         "8 % below the default mesh's eleven-cycle 1.10: the screen compares readings, not "
         "the paper; its fluid-field modes 2-3 are not the travelling pair on this mesh "

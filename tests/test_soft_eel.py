@@ -28,6 +28,17 @@ def test_activation_travels_head_to_tail_with_sides_in_antiphase():
     assert np.allclose(steps, T / 6, atol=2 * T / 2400)  # segment i follows i-1 by T/6
 
 
+def test_a_body_bending_as_driven_swings_at_the_drive_wave_when_free_and_stands_clamped():
+    c = make_config(se.Config, {})
+    free = se.kinematic_wavelength(c, "free")
+    assert free == pytest.approx(se.drive_wavelength(c), rel=0.02)
+    assert se.kinematic_wavelength(c, "clamped") > 5 * c.body_length  # rotation about A1
+    c = make_config(se.Config, {"segment_lag": 0.0})  # every segment in phase: no wave
+    assert abs(se.kinematic_wavelength(c, "clamped")) > 100 * c.body_length
+    with pytest.raises(InputError, match="hold"):
+        se.kinematic_wavelength(c, "pinned")
+
+
 def test_the_drive_wavelength_is_the_body_at_the_default_lag_and_half_of_it_at_t_over_3():
     c = make_config(se.Config, {})
     assert se.drive_wavelength(c) == pytest.approx(c.body_length, rel=1e-9)  # A1-A7 once
