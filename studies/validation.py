@@ -717,6 +717,10 @@ _GRAVITY_2D = {**_GRAVITY_3D, "variant": "section2d"}
 # 1 mm walls allow (its gravity sag 0.4 % from the 2 mm default's)
 _RAMP_3D = {"variant": "full3d", "model": "fsi", "h": 0.003, "h_channel": H_CHANNEL_3_CELLS}
 _RAMP_MESH = "; 3 air cells across the channel and the tube (h_channel), silicone at 3 mm"
+_FAST_RAMP_3D = {**_RAMP_3D, "ramp_time": 0.1, "steps": 100, "gravity": False}
+_FAST_RAMP_2D = {"variant": "section2d", "model": "fsi", "ramp_time": 0.1, "steps": 100,
+                 "gravity": False}
+_FAST_RAMP_QUICK = {**_PN_QUICK, "h_channel": None, "ramp_time": 0.01}
 _CLAMP_ABOUT = {"left_top": "the left face over the whole height and the top face",
                 "chamber_left_top": "the first chamber's left face above the base and its top",
                 "left": "the left face over the whole height only",
@@ -746,10 +750,16 @@ PNEUNET_CASES = (
     Case("pneunet_ramp1s_3d", "pneunet", {**_RAMP_3D, "ramp_time": 1.0, "steps": 100},
          {**_PN_QUICK, "h_channel": None, "ramp_time": 0.1},
          "3D FSI, gravity, 0 -> 50 kPa over 1 s in 0.01 s steps" + _RAMP_MESH),
-    Case("pneunet_ramp01s_3d", "pneunet",
-         {**_RAMP_3D, "ramp_time": 0.1, "steps": 100, "gravity": False},
-         {**_PN_QUICK, "h_channel": None, "ramp_time": 0.01},
+    Case("pneunet_ramp01s_3d", "pneunet", _FAST_RAMP_3D, _FAST_RAMP_QUICK,
          "3D FSI, no gravity, 0 -> 50 kPa over 0.1 s" + _RAMP_MESH),
+    Case("pneunet_ramp01s_2d", "pneunet", _FAST_RAMP_2D, _FAST_RAMP_QUICK,
+         "screening in the 2D section: FSI, no gravity, 0 -> 50 kPa over 0.1 s, recorded "
+         "every 1 ms as in 3D"),
+    Case("pneunet_ramp01s_2d_laminar", "pneunet", {**_FAST_RAMP_2D, "smagorinsky": 0.0},
+         {**_FAST_RAMP_QUICK, "smagorinsky": 0.0},
+         "as pneunet_ramp01s_2d, laminar as the paper's air (App. A: 'incompressible and "
+         "laminar flow'): no eddy viscosity (the scene's default, Smagorinsky C_s = 0.1, is "
+         "for the channel's jets the mesh does not resolve)"),
 )
 
 _GRAVITY = "3D, 0 kPa after the stationary gravity step, right-most tip; FSI and FEM alike"
@@ -766,6 +776,33 @@ def _gravity_rows(case: str, label: str, conditions: str, judged: bool) -> tuple
                         compare="simulation",
                         evidence={"top_corner": quantity(f"tip_top_d{axis}_gravity")}))
     return tuple(rows)
+
+
+def _fast_ramp_rows(case: str, suffix: str, label: str, conditions: str,
+                    judged: bool) -> tuple[Row, ...]:
+    """The fast ramp's three numbers (App. B, Fig. A2, A3) on ``case``: the dP_ave maximum,
+    the last chamber's lead in inflating, the dP_first minimum's sign; keys ``..._ramp01s``
+    + ``suffix``, the goals only where ``judged``."""
+    def goal(text, test):
+        return (text, test) if judged else ("", None)
+
+    return (
+        Row(f"dP_ave_max_ramp01s{suffix}", "dP_ave maximum" + label, case,
+            over_run("dP_ave", "max"), "Pa", 1.0, {"simulation": 1500.0},
+            "App. B, text on Fig. A2 (at the start)", conditions,
+            *goal("within 30 %", within(1500.0, 0.3)), compare="simulation",
+            evidence={"at_time_s": time_of_max("dP_ave"),
+                      "median": over_run("dP_ave", "median")}),
+        Row(f"inflation_lead_ramp01s{suffix}", "last chamber's lead in inflating over the "
+            "first" + label, case, inflation_lead, "s", 1.0,
+            {"simulation": "> 0 (the last chambers inflate first)"}, "App. B, text on Fig. A3",
+            conditions + "; the time to half the final volume increase",
+            *goal("positive", lambda v: v > 0), compare=""),
+        Row(f"dP_first_min_ramp01s{suffix}", "dP_first minimum (sign)" + label, case,
+            over_run("dP_first", "min"), "Pa", 1.0, {"simulation": "< 0"},
+            "App. B, text on Fig. A2", conditions, *goal("negative", lambda v: v < 0),
+            compare=""),
+    )
 
 
 PNEUNET_ROWS = (
@@ -789,24 +826,15 @@ PNEUNET_ROWS = (
         over_run("dP_last", "max"), "Pa", 1.0, {"simulation": 50.0},
         "App. B, text on Fig. A1 (at the first steps)", "1 s ramp, gravity",
         compare="simulation", evidence={"at_time_s": time_of_max("dP_last")}),
-    Row("dP_ave_max_ramp01s", "dP_ave maximum", "pneunet_ramp01s_3d",
-        over_run("dP_ave", "max"), "Pa", 1.0, {"simulation": 1500.0},
-        "App. B, text on Fig. A2 (at the start)", "0.1 s ramp, no gravity",
-        "within 30 %", within(1500.0, 0.3), compare="simulation",
-        evidence={"at_time_s": time_of_max("dP_ave"),
-                  "median": over_run("dP_ave", "median")}),
-    Row("inflation_lead_ramp01s", "last chamber's lead in inflating over the first",
-        "pneunet_ramp01s_3d", inflation_lead, "s", 1.0,
-        {"simulation": "> 0 (the last chambers inflate first)"}, "App. B, text on Fig. A3",
-        "0.1 s ramp, no gravity; the time to half the final volume increase",
-        "positive", lambda v: v > 0, compare=""),
+    *_fast_ramp_rows("pneunet_ramp01s_3d", "", "", "0.1 s ramp, no gravity", True),
     Row("inflation_lead_ramp1s", "last chamber's lead in inflating over the first",
         "pneunet_ramp1s_3d", inflation_lead, "s", 1.0, {"simulation": "about 0 (uniform)"},
         "Sec. 3 and App. B: 'inflate uniformly'", "1 s ramp, gravity", compare=""),
-    Row("dP_first_min_ramp01s", "dP_first minimum (sign)", "pneunet_ramp01s_3d",
-        over_run("dP_first", "min"), "Pa", 1.0, {"simulation": "< 0"},
-        "App. B, text on Fig. A2", "0.1 s ramp, no gravity", "negative", lambda v: v < 0,
-        compare=""),
+    *_fast_ramp_rows("pneunet_ramp01s_2d", "_2d", ", 2D section",
+                     "0.1 s ramp, no gravity; the 2D section (screening)", False),
+    *_fast_ramp_rows("pneunet_ramp01s_2d_laminar", "_2d_laminar", ", 2D section, laminar",
+                     "0.1 s ramp, no gravity; the 2D section, no eddy viscosity (screening)",
+                     False),
 )
 
 #: What has been measured about a row's gap, with where the measurements are.
@@ -913,16 +941,48 @@ FINDINGS = {
         "second cycle on), and a tail of 7.49 mm against 7.77 mm "
         "(docs/scenes/robotic_fish.md, 'The force sweep's square drive')"),
     "dP_ave_max_ramp01s": (
-        "in progress, from the run's checkpoint at t = 29 ms (29 of its 100 steps): dP_ave "
-        "rose to 3 860 Pa at t = 17 ms (inlet 8.5 kPa) and has fallen since (3 120 Pa at "
-        "29 ms), 2.6 times the paper's 1 500 Pa"),
+        "in progress, from the run's checkpoint at t = 17 ms (17 of its 100 steps): dP_ave "
+        "rose with the inlet pressure to 3 810 Pa at 16 ms (P = 8 kPa; 45-84 % of P from "
+        "1 ms on), 2.5 times the paper's 1 500 Pa; an earlier run of the case reached 29 ms "
+        "(3 860 Pa at 17 ms, 3 120 Pa at 29 ms). The 2D section under the same ramp peaks at "
+        "the start as the paper's does, 655 Pa at 4 ms (dP_ave_max_ramp01s_2d): the 3D half's "
+        "chambers are fed through the 2 mm inlet tube at 35-40 m/s, the section's through a "
+        "slot over its whole depth at 20 m/s at most; what else sets the 3D deficit (the "
+        "channel between the chambers, the contact from 13.5 ms) is not separated "
+        "(docs/scenes/pneunet.md, 'Validation: the fast ramp')"),
     "dP_first_min_ramp01s": (
-        "in progress, from the run's checkpoint at t = 29 ms: dP_first has stayed "
-        "positive, 1.50-1.74 kPa from 13 ms on (the first chamber's walls below the "
-        "inlet's pressure; the paper's are above it)"),
+        "in progress, from the run's checkpoint at t = 17 ms: dP_first has stayed positive "
+        "(186-1 720 Pa), the first chamber's walls below the inlet's pressure, the paper's "
+        "above it; the 2D section stays positive over the whole ramp too (min 17 Pa, "
+        "dP_first_min_ramp01s_2d): in an incompressible air the walls rise above a static "
+        "inlet pressure only where a jet's dynamic pressure is recovered, and neither model "
+        "shows it"),
     "inflation_lead_ramp01s": (
-        "in progress, from the run's checkpoint at t = 29 ms: the last chamber's volume "
-        "has grown by 34 % and the first's by 19 %, the last ahead as in the paper"),
+        "in progress, from the run's checkpoint at t = 17 ms: the first chamber leads for "
+        "the first 10 ms (volume +3.9 % against the last's +2.0 % at 5 ms), the two are "
+        "level at 11 ms and the last leads from 12 ms on (+15.9 % against +12.1 % at "
+        "17 ms), as in the paper; an earlier run of the case: +34 % against +19 % at 29 ms"),
+    "dP_ave_max_ramp01s_2d": (
+        "the section peaks at the start, as the paper's does (655 Pa at 4 ms, P = 2 kPa), "
+        "falls to 63 Pa at 10 ms and stays at 60-440 Pa, 0.4-1.8 % of the inlet pressure, "
+        "for the rest of the ramp (median 265 Pa; the paper: mostly above 350 Pa): 44 % of "
+        "the paper's maximum, where the 3D half has 2.5 times it (dP_ave_max_ramp01s)"),
+    "dP_first_min_ramp01s_2d": (
+        "positive throughout, 17 Pa at the least (9 ms): the first chamber's walls stay "
+        "below the inlet's pressure, as in the 3D half so far"),
+    "inflation_lead_ramp01s_2d": (
+        "the last chamber leads from the start (+42 % against the first's +11 % at 10 ms); "
+        "the section's volumes are not monotonic (the last +239 % at 60 ms, -16 % at 90 ms "
+        "as the section curls), so the half-rise lead says the order and little more"),
+    **dict.fromkeys(
+        ["dP_ave_max_ramp01s_2d_laminar", "dP_first_min_ramp01s_2d_laminar",
+         "inflation_lead_ramp01s_2d_laminar"],
+        "the paper's laminar air (no eddy viscosity) fails at t = 2.75 ms: Newton out of "
+        "damping at the sixth halving of the sub-step, the channel's jets unresolved on the "
+        "1 mm air mesh. Up to then dP_ave is within 7 % of the eddy viscosity's (262 against "
+        "262 Pa at 1 ms, 458 against 494 Pa at 2 ms), dP_first positive (55 Pa at the "
+        "least): at the start the eddy viscosity is not what separates the section from the "
+        "paper"),
     "tail_1hz_square_2d": (
         "39.21 mm in the displacement form against 39.05 mm in the Hu-Washizu one "
         "(tail_1hz_square_2d_hu_washizu, +0.4 %): the form is not the gap. With the "
@@ -1128,7 +1188,8 @@ def row_report(row: Row, entry: dict | None, rungs: dict[str, dict] | None = Non
     if not entry:
         return out
     m = entry.get("measures", {})
-    v = m.get(row.key)
+    # a failed run's series stop early: a maximum or a sign over them is not the run's
+    v = m.get(row.key) if entry["status"] == "succeeded" else None
     if v is not None:
         v *= row.scale
         out["value"] = v

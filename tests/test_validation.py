@@ -104,6 +104,14 @@ def test_row_report_difference_and_goal():
     assert v.row_report(row, None)["status"] == "not run"
 
 
+def test_a_failed_run_gives_its_rows_no_value_but_keeps_their_evidence():
+    row = next(r for r in v.PNEUNET_ROWS if r.key == "dP_ave_max_ramp01s_2d_laminar")
+    rep = v.row_report(row, {"status": "failed", "measures": {
+        row.key: 458.0, f"{row.key}.at_time_s": 0.002}})  # a maximum over 2.75 ms of 100
+    assert rep["status"] == "failed" and rep["value"] is None and rep["difference"] is None
+    assert rep["evidence"]["at_time_s"] == 0.002
+
+
 def test_a_rung_reports_the_rows_measure_and_its_change():
     row = next(r for r in v.FISH_ROWS if r.key == "tail_1hz_sine_2d_hu_washizu")
     dt, mesh = row.rungs
