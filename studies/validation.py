@@ -752,6 +752,10 @@ PNEUNET_CASES = (
          "3D FSI, gravity, 0 -> 50 kPa over 1 s in 0.01 s steps" + _RAMP_MESH),
     Case("pneunet_ramp01s_3d", "pneunet", _FAST_RAMP_3D, _FAST_RAMP_QUICK,
          "3D FSI, no gravity, 0 -> 50 kPa over 0.1 s" + _RAMP_MESH),
+    Case("pneunet_ramp01s_3d_coarse_air", "pneunet",
+         {k: v for k, v in _FAST_RAMP_3D.items() if k != "h_channel"},
+         _FAST_RAMP_QUICK, "as pneunet_ramp01s_3d on the coarser air mesh (h_air = h, one "
+         "air cell or less across the channel and the tube): the mesh rung of its pressures"),
     Case("pneunet_ramp01s_2d", "pneunet", _FAST_RAMP_2D, _FAST_RAMP_QUICK,
          "screening in the 2D section: FSI, no gravity, 0 -> 50 kPa over 0.1 s, recorded "
          "every 1 ms as in 3D"),
@@ -786,13 +790,14 @@ def _fast_ramp_rows(case: str, suffix: str, label: str, conditions: str,
     def goal(text, test):
         return (text, test) if judged else ("", None)
 
+    rungs = ("pneunet_ramp01s_3d_coarse_air",) if case == "pneunet_ramp01s_3d" else ()
     return (
         Row(f"dP_ave_max_ramp01s{suffix}", "dP_ave maximum" + label, case,
             over_run("dP_ave", "max"), "Pa", 1.0, {"simulation": 1500.0},
             "App. B, text on Fig. A2 (at the start)", conditions,
             *goal("within 30 %", within(1500.0, 0.3)), compare="simulation",
             evidence={"at_time_s": time_of_max("dP_ave"),
-                      "median": over_run("dP_ave", "median")}),
+                      "median": over_run("dP_ave", "median")}, rungs=rungs),
         Row(f"inflation_lead_ramp01s{suffix}", "last chamber's lead in inflating over the "
             "first" + label, case, inflation_lead, "s", 1.0,
             {"simulation": "> 0 (the last chambers inflate first)"}, "App. B, text on Fig. A3",
