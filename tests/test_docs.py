@@ -156,6 +156,15 @@ def test_readme_scene_numbers_are_the_validation_studys():
     assert float(eel[1]) == round(row["value"], 2)
     assert float(eel[2]) == round(row["evidence"]["drive"], 2)
     assert float(eel[3]) == row["paper"]["experiment"]
+    kin = re.search(r"a body bending exactly as driven, held free: ([\d.]+)\)", text)
+    assert kin, "the eel's row names the kinematic wave of its drive"
+    assert float(kin[1]) == round(row["evidence"]["kinematic_free"], 2)
+    speed = re.search(r"swimming speed (\d+) mm/s against the experiment's (\d+) "
+                      r"\(\+(\d+) %\)", text)
+    assert speed, "the eel's row names its speed against the experiment's"
+    row = _validation_row("soft_eel", "swim_speed_09hz")
+    assert (int(speed[1]), int(speed[2]), int(speed[3])) == (
+        round(row["value"]), round(row["paper"]["experiment"]), round(100 * row["difference"]))
     tip = re.search(r"tip under gravity (\d+) % off in x, (\d+) % in y", text)
     assert tip, "the actuator's row names its gravity tip distances"
     for got, key in zip(tip.groups(), ("tip_dx_gravity_3d", "tip_dy_gravity_3d")):
