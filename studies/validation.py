@@ -946,27 +946,32 @@ FINDINGS = {
         "second cycle on), and a tail of 7.49 mm against 7.77 mm "
         "(docs/scenes/robotic_fish.md, 'The force sweep's square drive')"),
     "dP_ave_max_ramp01s": (
-        "in progress, from the run's checkpoint at t = 17 ms (17 of its 100 steps): dP_ave "
-        "rose with the inlet pressure to 3 810 Pa at 16 ms (P = 8 kPa; 45-84 % of P from "
-        "1 ms on), 2.5 times the paper's 1 500 Pa; an earlier run of the case reached 29 ms "
+        "in progress, from the run's checkpoint at t = 18 ms (18 of its 100 steps): dP_ave "
+        "rose with the inlet pressure to 3 820 Pa at 16-18 ms (P = 8-9 kPa; 42-84 % of P "
+        "from 1 ms on), 2.5 times the paper's 1 500 Pa; an earlier run of the case reached 29 ms "
         "(3 860 Pa at 17 ms, 3 120 Pa at 29 ms). The 2D section under the same ramp peaks at "
         "the start as the paper's does, 655 Pa at 4 ms (dP_ave_max_ramp01s_2d): the 3D half's "
         "chambers are fed through the 2 mm inlet tube at 35-40 m/s, the section's through a "
         "slot over its whole depth at 20 m/s at most; what else sets the 3D deficit (the "
-        "channel between the chambers, the contact from 13.5 ms) is not separated "
+        "channel between the chambers, the contact from 13.5 ms) is not separated. The air "
+        "mesh matters: one cell across the channel (the rung, pneunet_ramp01s_3d_coarse_air, "
+        "to 56 ms so far) gives +8 % at 8 ms and +31 % at 18 ms (4 990 against 3 820 Pa), "
+        "then 5.2-6.0 kPa from 20 to 56 ms; three cells are not shown to be converged "
         "(docs/scenes/pneunet.md, 'Validation: the fast ramp')"),
     "dP_first_min_ramp01s": (
-        "in progress, from the run's checkpoint at t = 17 ms: dP_first has stayed positive "
-        "(186-1 720 Pa), the first chamber's walls below the inlet's pressure, the paper's "
+        "in progress, from the run's checkpoint at t = 18 ms: dP_first has stayed positive "
+        "(186-1 740 Pa), the first chamber's walls below the inlet's pressure, the paper's "
         "above it; the 2D section stays positive over the whole ramp too (min 17 Pa, "
-        "dP_first_min_ramp01s_2d): in an incompressible air the walls rise above a static "
+        "dP_first_min_ramp01s_2d), and on the coarse air mesh to 56 ms (160-1 790 Pa): in "
+        "an incompressible air the walls rise above a static "
         "inlet pressure only where a jet's dynamic pressure is recovered, and neither model "
         "shows it"),
     "inflation_lead_ramp01s": (
-        "in progress, from the run's checkpoint at t = 17 ms: the first chamber leads for "
+        "in progress, from the run's checkpoint at t = 18 ms: the first chamber leads for "
         "the first 10 ms (volume +3.9 % against the last's +2.0 % at 5 ms), the two are "
-        "level at 11 ms and the last leads from 12 ms on (+15.9 % against +12.1 % at "
-        "17 ms), as in the paper; an earlier run of the case: +34 % against +19 % at 29 ms"),
+        "level at 11 ms and the last leads from 12 ms on (+17.3 % against +12.6 % at "
+        "18 ms), as in the paper; an earlier run of the case: +34 % against +19 % at 29 ms; "
+        "on the coarse air mesh the last leads from 23 ms on (+62 % against +29 % at 56 ms)"),
     "dP_ave_max_ramp01s_2d": (
         "the section peaks at the start, as the paper's does (655 Pa at 4 ms, P = 2 kPa), "
         "falls to 63 Pa at 10 ms and stays at 60-440 Pa, 0.4-1.8 % of the inlet pressure, "
