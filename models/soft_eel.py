@@ -386,6 +386,13 @@ def muscles(c: Config, force_per_depth: float):
     return out
 
 
+def _segment_drive(c: Config, t) -> np.ndarray:
+    """Each segment's left minus right activation at the times ``t`` (segments x times)."""
+    return np.array([activation(i, "L", t, c.frequency, c.rise_fraction, c.segment_lag)
+                     - activation(i, "R", t, c.frequency, c.rise_fraction, c.segment_lag)
+                     for i in range(1, SEGMENTS + 1)])
+
+
 def drive_wavelength(c: Config, samples: int = 1200) -> float:
     """Wavelength (m) of the excitation itself: the phase at the drive frequency of each
     segment's activation, left minus right, over one period, fitted linearly along the
@@ -394,11 +401,8 @@ def drive_wavelength(c: Config, samples: int = 1200) -> float:
     from workbench.modes import travelling_wavelength
 
     t = np.arange(samples) * c.period / samples
-    act = np.array([activation(i, "L", t, c.frequency, c.rise_fraction, c.segment_lag)
-                    - activation(i, "R", t, c.frequency, c.rise_fraction, c.segment_lag)
-                    for i in range(1, SEGMENTS + 1)])
-    return travelling_wavelength(c.segment_length * (np.arange(SEGMENTS) + 0.5), act, t,
-                                 c.frequency)
+    return travelling_wavelength(c.segment_length * (np.arange(SEGMENTS) + 0.5),
+                                 _segment_drive(c, t), t, c.frequency)
 
 
 HOLDS = ("free", "clamped")
@@ -425,9 +429,7 @@ def kinematic_wavelength(c: Config, hold: str = "free", samples: int = 1200,
         raise InputError("hold", hold, f"one of {', '.join(HOLDS)}")
     t = np.arange(samples) * c.period / samples
     L = c.segment_length
-    kappa = np.array([activation(i, "L", t, c.frequency, c.rise_fraction, c.segment_lag)
-                      - activation(i, "R", t, c.frequency, c.rise_fraction, c.segment_lag)
-                      for i in range(1, SEGMENTS + 1)])
+    kappa = _segment_drive(c, t)
     n_body = SEGMENTS * per_segment
     n_tail = max(1, int(round(per_segment * c.tail_length / L)))
     s = np.concatenate([np.linspace(0.0, SEGMENTS * L, n_body + 1),

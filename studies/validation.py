@@ -782,15 +782,14 @@ def _gravity_rows(case: str, label: str, conditions: str, judged: bool) -> tuple
     return tuple(rows)
 
 
-def _fast_ramp_rows(case: str, suffix: str, label: str, conditions: str,
-                    judged: bool) -> tuple[Row, ...]:
-    """The fast ramp's three numbers (App. B, Fig. A2, A3) on ``case``: the dP_ave maximum,
-    the last chamber's lead in inflating, the dP_first minimum's sign; keys ``..._ramp01s``
-    + ``suffix``, the goals only where ``judged``."""
+def _fast_ramp_rows(case: str, suffix: str, label: str, conditions: str, judged: bool,
+                    rungs: tuple[str, ...] = ()) -> tuple[Row, ...]:
+    """The fast ramp's three numbers (App. B, Fig. A2, A3) on ``case``: the dP_ave maximum
+    (with the mesh ``rungs``), the last chamber's lead in inflating, the dP_first
+    minimum's sign; keys ``..._ramp01s`` + ``suffix``, the goals only where ``judged``."""
     def goal(text, test):
         return (text, test) if judged else ("", None)
 
-    rungs = ("pneunet_ramp01s_3d_coarse_air",) if case == "pneunet_ramp01s_3d" else ()
     return (
         Row(f"dP_ave_max_ramp01s{suffix}", "dP_ave maximum" + label, case,
             over_run("dP_ave", "max"), "Pa", 1.0, {"simulation": 1500.0},
@@ -831,7 +830,8 @@ PNEUNET_ROWS = (
         over_run("dP_last", "max"), "Pa", 1.0, {"simulation": 50.0},
         "App. B, text on Fig. A1 (at the first steps)", "1 s ramp, gravity",
         compare="simulation", evidence={"at_time_s": time_of_max("dP_last")}),
-    *_fast_ramp_rows("pneunet_ramp01s_3d", "", "", "0.1 s ramp, no gravity", True),
+    *_fast_ramp_rows("pneunet_ramp01s_3d", "", "", "0.1 s ramp, no gravity", True,
+                     rungs=("pneunet_ramp01s_3d_coarse_air",)),
     Row("inflation_lead_ramp1s", "last chamber's lead in inflating over the first",
         "pneunet_ramp1s_3d", inflation_lead, "s", 1.0, {"simulation": "about 0 (uniform)"},
         "Sec. 3 and App. B: 'inflate uniformly'", "1 s ramp, gravity", compare=""),
