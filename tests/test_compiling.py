@@ -54,3 +54,29 @@ def test_regions_of_equal_materials_share_one_integrand():
     solid = SolidModel(materials={"a": svk(1e6), "b": svk(1e6), "c": svk(2e6)})
     groups = sorted((regions, mat.mu) for regions, mat, _ in _material_groups(solid))
     assert [regions for regions, _ in groups] == ["a|b", "c"]
+
+
+def test_compiler_scripts_get_their_python_answers_filled_in():
+    script = ('#!/usr/bin/bash\nD=$( cd $(dirname $0); pwd )\n'
+              'PY=-I$(python3 -c"import sysconfig;print(sysconfig.get_path(\'include\'))")\n'
+              'c++ -O3 -I/opt/python/include/python3.11 $PY $*\n')
+    import sysconfig
+
+    text = compiling._filled_in(script, "/opt/ngs bin")
+    assert "python3 -c" not in text and "$(dirname $0)" not in text
+    assert f"PY=-I{sysconfig.get_path('include')}" in text
+    assert "cd '/opt/ngs bin'" in text
+    # a question the module does not know leaves the script to NGSolve's own
+    assert compiling._filled_in(script + 'X=$(python3 -c "import os; print(1)")\n', "/") is None
+
+
+def test_filled_in_compiler_scripts_come_first_on_the_path():
+    import os
+    import shutil
+
+    where = compiling.fast_scripts()
+    if where is None:
+        pytest.skip("NGSolve's ngscxx / ngsld scripts are not the kind this module fills in")
+    assert os.path.dirname(shutil.which("ngscxx")) == where
+    with open(os.path.join(where, "ngsld"), encoding="utf-8") as f:
+        assert "python3 -c" not in f.read()

@@ -19,14 +19,26 @@ NGSolve's ``ngscxx`` compiles through ``/usr/bin/ccache`` where it exists, and
 the generated code keeps the addresses it needs in a file of their own, so a
 later run of the same scene and mesh reuses the compiled objects
 (:func:`cache`; measurements in docs/performance.md).
+
+``ngscxx`` and ``ngsld`` are shell scripts that start Python twice per call to
+ask for NGSolve's include and link flags (``import ngsolve.config``, about
+0.6 s each): with the compiled objects cached, these start-ups were most of a
+compilation.  :func:`fast_scripts` writes copies of both scripts with those
+answers filled in (computed once, in this process, by the same calls) and puts
+them first on the ``PATH`` NGSolve's code generation searches: the same
+compiler command lines, without the start-ups.
 """
 
 from __future__ import annotations
 
+import atexit
 import functools
 import os
+import re
+import shlex
 import shutil
 import sys
+import tempfile
 from time import perf_counter
 
 #: Unknowns times Newton iterations from which a run compiles its integrands under ``auto``.
@@ -42,10 +54,70 @@ def _put_interpreter_on_path() -> None:
         os.environ["PATH"] = here + os.pathsep + path
 
 
+#: The Python one-liners of NGSolve's ``ngscxx`` / ``ngsld`` scripts this module answers
+#: in-process (each script's ``$(python3 -c "...")``), and how.
+_ANSWERS = {
+    "import sysconfig;print(sysconfig.get_path('include'))":
+        lambda: __import__("sysconfig").get_path("include"),
+    "import ngsolve.config as c; print(c.get_compile_include_args())":
+        lambda: __import__("ngsolve.config", fromlist=["c"]).get_compile_include_args(),
+    "import ngsolve.config as c; print(c.get_link_lib_args())":
+        lambda: __import__("ngsolve.config", fromlist=["c"]).get_link_lib_args(),
+}
+_PYTHON_CALL = re.compile(r"""\$\(python3 -c ?"([^"]*)"\)""")
+
+
+def _filled_in(script: str, origin: str) -> str | None:
+    """``script`` (the text of ``ngscxx`` or ``ngsld`` from directory ``origin``) with
+    its Python calls replaced by their answers; None where one is not known."""
+    def answer(match):
+        known = _ANSWERS.get(match.group(1).strip())
+        if known is None:
+            raise KeyError(match.group(1))
+        return shlex.quote(str(known()).strip())
+
+    try:
+        text = _PYTHON_CALL.sub(answer, script)
+    except (KeyError, ImportError, AttributeError):
+        return None
+    if "python3 -c" in text:
+        return None
+    return text.replace("$(dirname $0)", shlex.quote(origin))
+
+
+@functools.cache
+def fast_scripts() -> str | None:
+    """The directory of the filled-in ``ngscxx`` and ``ngsld`` (see the module's
+    docstring), put first on ``PATH``; None (and ``PATH`` unchanged) where a script
+    is missing or asks Python something not in :data:`_ANSWERS`."""
+    _put_interpreter_on_path()
+    texts = {}
+    for name in ("ngscxx", "ngsld"):
+        path = shutil.which(name)
+        try:
+            with open(path or "", encoding="utf-8") as f:
+                text = _filled_in(f.read(), os.path.dirname(os.path.realpath(path)))
+        except (OSError, UnicodeDecodeError):
+            return None
+        if text is None:
+            return None
+        texts[name] = text
+    where = tempfile.mkdtemp(prefix="fsi_workbench_ngscxx_")
+    atexit.register(shutil.rmtree, where, True)
+    for name, text in texts.items():
+        target = os.path.join(where, name)
+        with open(target, "w", encoding="utf-8") as f:
+            f.write(text)
+        os.chmod(target, 0o755)
+    os.environ["PATH"] = where + os.pathsep + os.environ.get("PATH", "")
+    return where
+
+
 @functools.cache
 def available() -> bool:
     """Whether C++ code generation works here (one tiny expression compiled, once)."""
     _put_interpreter_on_path()
+    fast_scripts()
     try:
         from ngsolve import CoefficientFunction
 
@@ -96,7 +168,7 @@ def compile_cf(cf, real: bool, maxderiv: int = 2):
     """
     global seconds
     if real:
-        _put_interpreter_on_path()
+        fast_scripts()
         t0 = perf_counter()
         compiled = cf.Compile(realcompile=True, maxderiv=maxderiv, wait=True)
         seconds += perf_counter() - t0
