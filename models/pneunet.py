@@ -154,6 +154,7 @@ class Config:
     newton_step_rtol: float = wp.newton_step_rtol_param(1e-6, "Newton tolerance of later time "
                                                         "steps (from the extrapolated start)")
     newton_max_iterations: int = wp.newton_max_iterations_param(30)
+    newton_state_rtol: float = wp.newton_state_rtol_param()
     newton_secant_pairs: int = wp.secant_pairs_param()
     # on the 3D actuator's larger meshes a refresh costs more than Krylov steps on the kept
     # factorisation (docs/scenes/pneunet.md, "full3d")

@@ -146,6 +146,7 @@ class Config:
                                               "theta = 1/2 + c dt (docs/parameters.md)")
     newton_rtol: float = wp.newton_rtol_param()
     newton_max_iterations: int = wp.newton_max_iterations_param()
+    newton_state_rtol: float = wp.newton_state_rtol_param()
     extension: str = wp.extension_param()
     # the laminate's Newton iterations need a third of the factorisations in this form
     # (docs/scenes/robotic_fish.md, "Why a step needs several factorisations")

@@ -135,6 +135,7 @@ class Config:
     newton_step_rtol: float = wp.newton_step_rtol_param(1e-4, "Newton tolerance of later steps "
                                                         "(from the extrapolated start)")
     newton_max_iterations: int = wp.newton_max_iterations_param()
+    newton_state_rtol: float = wp.newton_state_rtol_param()
     newton_secant_pairs: int = wp.secant_pairs_param()
     newton_krylov: int = wp.krylov_param()
     newton_step_reference: str = wp.newton_step_reference_param(

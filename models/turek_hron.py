@@ -107,6 +107,7 @@ class Config:
                                                         "steps: residual reduction from the "
                                                         "extrapolated start")
     newton_max_iterations: int = wp.newton_max_iterations_param()
+    newton_state_rtol: float = wp.newton_state_rtol_param()
     newton_secant_pairs: int = wp.secant_pairs_param()
     newton_krylov: int = wp.krylov_param()
     rho_s: float | None = param(None, "kg/m^3", "solid density; none (or 0): the case's",

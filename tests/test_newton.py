@@ -285,7 +285,7 @@ def test_a_solve_that_fails_on_kept_jacobians_restarts_with_fresh_ones(monkeypat
     original = Newton._iterate
     calls = []
 
-    def wander_then_fail(self, stats, res, target, reuse, time, step):
+    def wander_then_fail(self, stats, res, target, reuse, time, step, state_test=None):
         calls.append(reuse)
         if reuse:  # a kept-Jacobian path that ends far from the start, then fails
             self._kept_used = True
@@ -293,7 +293,7 @@ def test_a_solve_that_fails_on_kept_jacobians_restarts_with_fresh_ones(monkeypat
             stats.residuals.append(self.residual_norm())
             raise NewtonDivergence("damping exhausted", time=time, step=step,
                                    residuals=stats.residuals)
-        return original(self, stats, res, target, reuse, time, step)
+        return original(self, stats, res, target, reuse, time, step, state_test)
 
     monkeypatch.setattr(Newton, "_iterate", wander_then_fail)
     stats = newton.solve(step=3)
@@ -312,7 +312,7 @@ def test_a_restart_that_fails_too_reports_both_histories(monkeypatch):
     gf = GridFunction(V)
     newton = Newton(a, None, gf, V.FreeDofs(), "umfpack", NewtonSettings())
 
-    def fail(self, stats, res, target, reuse, time, step):
+    def fail(self, stats, res, target, reuse, time, step, state_test=None):
         self._kept_used = reuse
         stats.residuals.append(2.0 * res if reuse else 3.0 * res)
         raise NewtonDivergence("damping exhausted", time=time, step=step,

@@ -473,3 +473,19 @@ def test_a_controlled_run_resumed_inside_a_step_goes_on_with_its_controller():
     uy, uy_resumed = whole.component("d")(tip)[1], resumed.component("d")(tip)[1]
     assert uy < -0.01
     assert abs(uy_resumed - uy) < 1e-2 * abs(uy)  # its own steps, within the tolerance's error
+
+
+def test_the_state_test_ends_later_steps_early_and_within_its_tolerance():
+    # a residual tolerance far below need: the state test ends the steps, not it
+    tips, iterations = {}, {}
+    for state_rtol in (0.0, 1e-3):
+        problem = _beam(25, step_rtol=1e-12, state_rtol=state_rtol)
+        loop = TimeLoop(dt=0.01, t_end=0.1, scheme="implicit_euler")
+        loop.run(problem, lambda s, t: None)
+        tips[state_rtol] = problem.component("d")(problem.mesh(1.0, 0.05))[1]
+        iterations[state_rtol] = loop.log.newton_iterations
+    assert tips[0.0] < -0.01
+    assert iterations[1e-3] < iterations[0.0]
+    # each step's error is below 1e-3 of its change: the tip to well within 1e-3 of itself
+    assert tips[1e-3] == pytest.approx(tips[0.0], rel=1e-3)
+    assert tips[1e-3] != tips[0.0]

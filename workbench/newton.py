@@ -62,7 +62,9 @@ class NewtonSettings:
     ``krylov_rtol`` in at most ``krylov`` products (:func:`gmres`), and the
     rest of the solve goes on so; the Jacobian is refreshed where that fails,
     and at the next decision after a correction needed more than half the
-    products.  Raises
+    products.  ``state_rtol`` > 0: a later time step also ends where the
+    iterate's estimated error in the state is below ``state_rtol`` times the
+    step's change (the caller's test, :meth:`Newton.solve`).  Raises
     :class:`~workbench.errors.InputError` on an unknown ``refresh``,
     ``step_reference`` or ``start``.  The reasons for the defaults and the
     measurements behind them: docs/model-notes.md.
@@ -85,6 +87,7 @@ class NewtonSettings:
     stall_rtol: float = 1e-6
     step_reference: str = "start"
     start: str = "extrapolated"
+    state_rtol: float = 0.0
 
     def __post_init__(self):
         for name, allowed in (("refresh", REFRESH_RULES), ("step_reference", STEP_REFERENCES),
@@ -362,11 +365,16 @@ class Newton:
             self._factorization = self._factorized = None
 
     def solve(self, *, time: float = 0.0, step: int = 0, rtol: float | None = None,
-              restart: bool = True, reference: float | None = None) -> NewtonStats:
+              restart: bool = True, reference: float | None = None,
+              state_test=None) -> NewtonStats:
         """Iterate to convergence; raise :class:`NewtonDivergence` if it fails.
 
         ``rtol`` overrides the settings' relative tolerance for this solve, and
         ``reference`` the residual it is relative to (default: the start's).
+        ``state_test(g, theta)``, where given, also ends the solve after an
+        accepted step: ``g`` the next correction ``J^-1 R`` at the new iterate
+        and ``theta`` < 1 the step's contraction, so that ``|g| / (1 - theta)``
+        estimates the iterate's remaining error.
         A solve that fails after it iterated on a kept Jacobian (the kept
         corrections can lead the iterate where no damped step of a fresh
         one is accepted either: seen on the fish's stiff laminate) is
@@ -389,12 +397,12 @@ class Newton:
         if res <= target:
             return stats
         if not s.reuse:
-            self._iterate(stats, res, target, False, time, step)
+            self._iterate(stats, res, target, False, time, step, state_test)
             return stats
         start = self._start
         start.data = self.x.vec
         try:
-            self._iterate(stats, res, target, True, time, step)
+            self._iterate(stats, res, target, True, time, step, state_test)
         except NewtonDivergence as err:
             if not restart or not self._kept_used or not math.isfinite(stats.residuals[-1]):
                 raise
@@ -403,7 +411,7 @@ class Newton:
             first = list(stats.residuals)
             retry = NewtonStats(residuals=[res])
             try:
-                self._iterate(retry, res, target, False, time, step)
+                self._iterate(retry, res, target, False, time, step, state_test)
             except NewtonDivergence as again:
                 again.details["residuals_with_kept_jacobians"] = first
                 again.amend(f"; also with a fresh Jacobian at every iteration (first "
@@ -416,7 +424,7 @@ class Newton:
         return stats
 
     def _iterate(self, stats: NewtonStats, res: float, target: float, reuse: bool,
-                 time: float, step: int) -> None:
+                 time: float, step: int, state_test=None) -> None:
         """The damped iteration from the current iterate (residual ``res`` in ``self._r``);
         ``reuse``: keep factorisations by the refresh rule, else refresh every iteration.
 
@@ -499,6 +507,9 @@ class Newton:
             krylov_tried = False
             omega = min(1.0, 2 * omega)
             if res <= target:
+                break
+            if state_test is not None and 0.0 < contraction < 1.0 \
+                    and state_test(g_new, contraction):
                 break
             if reuse:  # a secant pair of the kept factorisation
                 self.secant.add(self.x.vec, self._x0, g_new, g)

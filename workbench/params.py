@@ -230,6 +230,12 @@ def newton_step_rtol_param(default: float | None, doc: str, resolve: str | None 
     return param(default, "", doc, min=0.0, min_exclusive=True, max=0.1, resolve=resolve)
 
 
+def newton_state_rtol_param(default: float = 0.0) -> Any:
+    """The scenes' ``newton_state_rtol`` parameter (``NewtonSettings.state_rtol``)."""
+    return param(default, "", "end later steps once Newton's error estimate is below this "
+                 "times the step's change; 0: off", min=0.0, max=0.1)
+
+
 def newton_max_iterations_param(default: int = 25) -> Any:
     """The scenes' ``newton_max_iterations`` parameter (``NewtonSettings.max_iterations``)."""
     return param(default, "", "Newton iteration limit per solve", min=1, max=1000)

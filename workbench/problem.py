@@ -65,6 +65,7 @@ from .kinematics import MeshMap
 from .linalg import direct_solver
 from .newton import Newton, NewtonSettings
 from .params import SOLID_FORMS
+from .timestepping import ERROR_FIELDS
 
 #: Prescribed velocity on a boundary: a function of the time Parameter returning a CF.
 VelocityBC = Callable[[Parameter], CoefficientFunction]
@@ -256,6 +257,7 @@ class MonolithicProblem:
         self.gfu = GridFunction(self.X)
         self.gfu_old = GridFunction(self.X)
         self._extrapolated = self.gfu.vec.CreateVector()
+        self._change = self.gfu.vec.CreateVector()  # the step's change, for _state_test
         # the state extrapolated to the new level, for the explicit eddy viscosity
         self.gfu_star = (GridFunction(self.X) if fluid is not None and fluid.smagorinsky
                          and not fluid.eddy_implicit and not steady else None)
@@ -599,6 +601,20 @@ class MonolithicProblem:
         return (vecs, self.time.Get(), self.time_old.Get(), self.dt.Get(), self.theta.Get(),
                 self._have_previous)
 
+    def _state_test(self, g, theta: float) -> bool:
+        """Whether the iterate's estimated error ``|g| / (1 - theta)`` (``g`` the next
+        Newton correction) is below ``state_rtol`` times the step's change in each of
+        velocity and displacement (coefficient blocks, Euclidean norm; a field that
+        has not changed is not measured, and a step that changed none is not ended)."""
+        change = self._change
+        change.data = self.gfu.vec - self.gfu_old.vec
+        moved = {k: v for k, v in self.field_norms(change, ERROR_FIELDS).items() if v > 0.0}
+        if not moved:
+            return False
+        bound = self.newton.settings.state_rtol * (1.0 - theta)
+        left = self.field_norms(g, tuple(moved))
+        return all(left[k] <= bound * moved[k] for k in moved)
+
     def restore_state(self, saved) -> None:
         """Return to a state from :meth:`save_state` (e.g. to retry a step with a smaller dt)."""
         (new, old), t, t_old, dt, theta, have_previous = saved
@@ -639,9 +655,10 @@ class MonolithicProblem:
         if later:
             rtol = settings.step_rtol
         reference = self._step_reference if later else None
+        test = self._state_test if later and settings.state_rtol > 0 else None
         try:
             return self.newton.solve(time=self.time.Get(), step=step, rtol=rtol,
-                                     restart=restart, reference=reference)
+                                     restart=restart, reference=reference, state_test=test)
         except NewtonDivergence as err:
             if not self._extrapolating or math.isfinite(err.residuals[0]):
                 raise
