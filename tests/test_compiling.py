@@ -80,3 +80,39 @@ def test_filled_in_compiler_scripts_come_first_on_the_path():
     assert os.path.dirname(shutil.which("ngscxx")) == where
     with open(os.path.join(where, "ngsld"), encoding="utf-8") as f:
         assert "python3 -c" not in f.read()
+
+
+def test_integrands_compiled_again_in_one_process_evaluate_their_own_fields():
+    # the same expression over new fields (a remeshed problem's): its code renumbered
+    # to the same text, each library bound to its own addresses
+    if not compiling.available():
+        pytest.skip("no working C++ compiler for NGSolve's code generation here")
+    from ngsolve import H1, GridFunction, Integrate, Parameter, sin, x, y
+    from ngsolve.meshes import MakeStructured2DMesh
+
+    mesh = MakeStructured2DMesh(nx=2, ny=2)
+    space = H1(mesh, order=2)
+    for k in range(3):
+        gf = GridFunction(space)
+        gf.Set((k + 1) * x * y + k)
+        expr = gf * gf * Parameter(0.5 + k) + sin(gf) * 0.75
+        compiled = compiling.compile_cf(expr, True, maxderiv=0)
+        assert Integrate(compiled, mesh) == pytest.approx(Integrate(expr, mesh), rel=1e-12)
+
+
+def test_the_address_names_are_renumbered_from_zero_and_hidden():
+    import shutil
+    import subprocess
+
+    if shutil.which("perl") is None:
+        pytest.skip("no perl: the code is compiled as generated")
+    code = ('extern "C"  void * compiled_code_pointer57;\n'
+            '[[maybe_unused]]  void * compiled_code_pointer58 = 0;\n'
+            'f(compiled_code_pointer57, compiled_code_pointer58);\n')
+    out = subprocess.run(["perl", "-e", compiling._RENUMBER], input=code, text=True,
+                         capture_output=True, check=True).stdout
+    assert out == ('extern "C"  __attribute__((visibility("hidden"))) void * '
+                   'compiled_code_pointer0;\n'
+                   '[[maybe_unused]]  __attribute__((visibility("hidden"))) void * '
+                   'compiled_code_pointer1 = 0;\n'
+                   'f(compiled_code_pointer0, compiled_code_pointer1);\n')

@@ -27,6 +27,15 @@ compilation.  :func:`fast_scripts` writes copies of both scripts with those
 answers filled in (computed once, in this process, by the same calls) and puts
 them first on the ``PATH`` NGSolve's code generation searches: the same
 compiler command lines, without the start-ups.
+
+The generated code names the addresses it holds ``compiled_code_pointer<N>``
+with a counter that runs on over every compilation in a process, so the
+code of an integrand compiled a second time in one process (a remeshed
+problem's) differed from the first in its names alone and missed the cache
+every time.  The filled-in ``ngscxx`` first renumbers the names in each file
+it compiles from 0 (:data:`_RENUMBER`) and gives them hidden visibility, so
+that each library binds its own and no two libraries' names can meet: the
+same code, cached, whatever was compiled before it.
 """
 
 from __future__ import annotations
@@ -65,6 +74,28 @@ _ANSWERS = {
         lambda: __import__("ngsolve.config", fromlist=["c"]).get_link_lib_args(),
 }
 _PYTHON_CALL = re.compile(r"""\$\(python3 -c ?"([^"]*)"\)""")
+#: Perl program the filled-in ``ngscxx`` runs on each source file before compiling it:
+#: the address names renumbered from the file's smallest, declared hidden.
+_RENUMBER = r"""
+local $/; my $code = <>; my @n = $code =~ /compiled_code_pointer(\d+)/g;
+if (@n) {
+    my $base = (sort { $a <=> $b } @n)[0];
+    $code =~ s/compiled_code_pointer(\d+)/"compiled_code_pointer" . ($1 - $base)/ge;
+    my $hidden = '__attribute__((visibility("hidden")))';
+    $code =~ s/(\s)void \* compiled_code_pointer/$1$hidden void * compiled_code_pointer/g;
+}
+print $code;
+"""
+#: Shell lines put at the top of the filled-in ``ngscxx`` (after its first line).
+_RENUMBER_CALL = """for source in "$@"; do
+  case "$source" in
+    *.cpp) if [ -f "$source" ] && command -v perl >/dev/null; then
+             perl {renumber} "$source" > "$source.renumbered" \\
+               && mv "$source.renumbered" "$source"
+           fi;;
+  esac
+done
+"""
 
 
 def _filled_in(script: str, origin: str) -> str | None:
@@ -104,6 +135,11 @@ def fast_scripts() -> str | None:
         texts[name] = text
     where = tempfile.mkdtemp(prefix="fsi_workbench_ngscxx_")
     atexit.register(shutil.rmtree, where, True)
+    renumber = os.path.join(where, "renumber.pl")
+    first, _, rest = texts["ngscxx"].partition("\n")
+    texts["ngscxx"] = (first + "\n" + _RENUMBER_CALL.replace("{renumber}", shlex.quote(renumber))
+                       + rest)
+    texts["renumber.pl"] = _RENUMBER
     for name, text in texts.items():
         target = os.path.join(where, name)
         with open(target, "w", encoding="utf-8") as f:
