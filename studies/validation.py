@@ -955,14 +955,17 @@ FINDINGS = {
         "slot over its whole depth at 20 m/s at most; what else sets the 3D deficit (the "
         "channel between the chambers, the contact from 13.5 ms) is not separated. The air "
         "mesh matters: one cell across the channel (the rung, pneunet_ramp01s_3d_coarse_air, "
-        "to 56 ms so far) gives +8 % at 8 ms and +31 % at 18 ms (4 990 against 3 820 Pa), "
-        "then 5.2-6.0 kPa from 20 to 56 ms; three cells are not shown to be converged "
+        "the whole ramp) gives +8 % at 8 ms and +31 % at 18 ms (4 990 against 3 820 Pa); "
+        "its dP_ave stays at 5.2-5.7 kPa from 20 to 50 ms and rises with the inlet pressure "
+        "to its maximum, 9 100 Pa (0.18 P), at the ramp's end, where the paper's has "
+        "fallen from its early peak; three cells are not shown to be converged "
         "(docs/scenes/pneunet.md, 'Validation: the fast ramp')"),
     "dP_first_min_ramp01s": (
         "in progress, from the run's checkpoint at t = 18 ms: dP_first has stayed positive "
         "(186-1 740 Pa), the first chamber's walls below the inlet's pressure, the paper's "
         "above it; the 2D section stays positive over the whole ramp too (min 17 Pa, "
-        "dP_first_min_ramp01s_2d), and on the coarse air mesh to 56 ms (160-1 790 Pa): in "
+        "dP_first_min_ramp01s_2d), and on the coarse air mesh over the whole ramp "
+        "(160-4 660 Pa, rising with P): in "
         "an incompressible air the walls rise above a static "
         "inlet pressure only where a jet's dynamic pressure is recovered, and neither model "
         "shows it"),
@@ -971,7 +974,8 @@ FINDINGS = {
         "the first 10 ms (volume +3.9 % against the last's +2.0 % at 5 ms), the two are "
         "level at 11 ms and the last leads from 12 ms on (+17.3 % against +12.6 % at "
         "18 ms), as in the paper; an earlier run of the case: +34 % against +19 % at 29 ms; "
-        "on the coarse air mesh the last leads from 23 ms on (+62 % against +29 % at 56 ms)"),
+        "on the coarse air mesh, over the whole ramp, the last leads from 23 ms to the end "
+        "(+164 % against +61 % at 100 ms)"),
     "dP_ave_max_ramp01s_2d": (
         "the section peaks at the start, as the paper's does (655 Pa at 4 ms, P = 2 kPa), "
         "falls to 63 Pa at 10 ms and stays at 60-440 Pa, 0.4-1.8 % of the inlet pressure, "
