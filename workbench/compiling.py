@@ -152,8 +152,7 @@ def fast_scripts() -> str | None:
 @functools.cache
 def available() -> bool:
     """Whether C++ code generation works here (one tiny expression compiled, once)."""
-    _put_interpreter_on_path()
-    fast_scripts()
+    fast_scripts()  # puts the interpreter on PATH too, whether or not it fills the scripts in
     try:
         from ngsolve import CoefficientFunction
 
