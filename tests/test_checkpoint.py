@@ -74,6 +74,39 @@ def test_a_checkpoint_of_other_parameters_is_refused(tmp_path):
     assert list((tmp_path / "out").rglob("*.vtu"))
 
 
+def _drop_param(path, name):
+    """Make ``path`` look written before the scene had parameter ``name``."""
+    import h5py
+
+    with h5py.File(path, "r+") as f:
+        params = json.loads(f.attrs["params"])
+        del params[name]
+        f.attrs["params"] = json.dumps(params)
+
+
+def test_a_checkpoint_older_than_a_parameter_resumes_at_its_default(tmp_path, caplog):
+    scene = get_scene("pneunet")
+    ck = tmp_path / "run.ckpt.h5"
+    with pytest.raises(KeyboardInterrupt):
+        scene.run(scene.make_config(CHAMBER), progress=_stop_after(0.1),
+                  context=RunContext.checkpointed(ck, every_s=0.0))
+    _drop_param(ck, "newton_state_rtol")
+    resumed = scene.run(scene.make_config(CHAMBER), context=RunContext.checkpointed(resume=ck))
+    assert resumed.metadata["resumed"]["step"] == 1
+    # at another value it is another run: refused on the command line, and in a queue
+    # started afresh with the refused checkpoint kept beside the new one
+    other = scene.make_config({**CHAMBER, "newton_state_rtol": 1e-3})
+    with pytest.raises(InputError) as err:
+        scene.run(other, context=RunContext.checkpointed(resume=ck))
+    assert err.value.param == "newton_state_rtol"
+    with caplog.at_level("WARNING", logger="workbench.checkpoint"):
+        fresh = scene.run(other, context=RunContext.checkpointed(ck, resume=ck, strict=False))
+    assert "resumed" not in fresh.metadata and fresh.status == "succeeded"
+    kept = tmp_path / "run.ckpt.refused.h5"
+    assert Checkpoint.read(kept).step == 1 and Checkpoint.read(ck).step == 5
+    assert "newton_state_rtol" in caplog.text and str(kept) in caplog.text
+
+
 def _cli(*args):
     return subprocess.run([sys.executable, "-m", "workbench", *args], capture_output=True,
                           text=True, timeout=300)

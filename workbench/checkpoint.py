@@ -127,14 +127,18 @@ class Checkpoint:
         return cls(problem=problem, rows=rows, solver=solver, **a)
 
     def check_matches(self, scene: str, params: dict[str, Any], fingerprint: dict[str, Any],
-                      param: str = "--resume") -> None:
+                      param: str = "--resume", defaults: dict[str, Any] | None = None) -> None:
         """Raise :class:`InputError` unless this is a checkpoint of the same run and mesh
         (``fingerprint``: :func:`mesh_fingerprint` of the run's problem); the output
-        choices (:data:`OUTPUT_PARAMS`) may differ."""
+        choices (:data:`OUTPUT_PARAMS`) may differ.  A parameter the checkpoint does
+        not name (one added to the scene after it was written) stands at its value in
+        ``defaults``, the scene's defaults: the run it was written by had that value."""
         if self.scene != scene:
             raise InputError(param, self.scene, f"a checkpoint of scene {scene!r}")
+        stored_params = {**{k: _clean(v) for k, v in (defaults or {}).items()
+                            if k in params}, **self.params}
         for name in sorted((set(params) | set(self.params)) - OUTPUT_PARAMS):
-            given, stored = _clean(params.get(name)), self.params.get(name)
+            given, stored = _clean(params.get(name)), stored_params.get(name)
             if given != stored:
                 raise InputError(name, given, f"the checkpoint's value {stored!r} "
                                  f"(a resumed run keeps the parameters it was started with)")
@@ -175,29 +179,45 @@ class RunCheckpoints:
     a resume restores.  ``started`` is the run's ``time.perf_counter()`` at
     its start, so that :meth:`wall_time` is the whole run's: the earlier
     processes' time (from the resumed checkpoint) plus this one's.
-    ``resume`` is checked against the run's scene, parameters and mesh; one
-    that does not fit is an :class:`InputError` when ``strict``, and
-    otherwise dropped (the run starts from the beginning).
+    ``resume`` is checked against the run's scene, parameters (``defaults``:
+    the scene's, for parameters the checkpoint predates) and mesh; one that
+    does not fit is an :class:`InputError` when ``strict``, and otherwise
+    dropped with a warning: the run starts from the beginning, and a refused
+    file it would write over is first renamed to ``<name>.refused<suffix>``.
     """
 
     def __init__(self, recorder, log, started: float, path: Path | None = None,
                  every_s: float = 60.0, resume: Checkpoint | None = None,
-                 resume_path: Path | None = None, strict: bool = True):
+                 resume_path: Path | None = None, strict: bool = True,
+                 defaults: dict[str, Any] | None = None):
         self.recorder, self.log, self.started = recorder, log, started
         self.path, self.every_s, self.resume_path = path, every_s, resume_path
         self.fingerprint = mesh_fingerprint(recorder.problem)
         if resume is not None:
             try:
-                resume.check_matches(recorder.scene, recorder.params, self.fingerprint)
-            except InputError:
+                resume.check_matches(recorder.scene, recorder.params, self.fingerprint,
+                                     defaults=defaults)
+            except InputError as err:
                 if strict:
                     raise
-                resume = None  # not this run's: start from the beginning
+                resume = None  # not this run's: start from the beginning, keeping the file
+                self._set_aside(err)
         self.resume = resume
         #: wall time of the processes before this one, each on its own
         self.segments: list[float] = [] if resume is None else \
             [*resume.segments, resume.wall_time_s - sum(resume.segments)]
         self._last_written = -np.inf
+
+    def _set_aside(self, why: InputError) -> None:
+        """Warn that the resumed checkpoint is refused; rename it if this run would
+        write over it."""
+        kept = self.resume_path
+        if kept is not None and self.path is not None and Path(kept) == Path(self.path) \
+                and Path(kept).exists():
+            kept = Path(kept).with_name(f"{Path(kept).stem}.refused{Path(kept).suffix}")
+            os.replace(self.resume_path, kept)
+        log.warning("checkpoint %s does not fit this run (%s): starting from the beginning; "
+                    "the checkpoint is kept as %s", self.resume_path, why, kept)
 
     def this_process(self) -> float:
         """This process's wall time since the run started."""

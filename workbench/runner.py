@@ -14,7 +14,7 @@ from __future__ import annotations
 import platform
 import time as _time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, is_dataclass
 from pathlib import Path
 from typing import Any
 
@@ -24,7 +24,7 @@ from . import compiling
 from .checkpoint import Checkpoint, RunCheckpoints
 from .errors import InputError, NumericalError
 from .parallel import threads
-from .params import as_dict
+from .params import as_dict, specs
 from .quantities import PointEvaluator, periodic_statistics
 from .result import Result
 from .timestepping import ERROR_FIELDS, SolveLog, TimeLoop, solve_steady
@@ -180,9 +180,11 @@ class RunContext:
             return scene.run(config, progress=progress, out_dir=out_dir, context=self)
 
     def checkpoints(self, rec: Recorder, log: SolveLog, steady: bool, remeshes: bool,
-                    started: float) -> RunCheckpoints | None:
+                    started: float, defaults: dict[str, Any] | None = None
+                    ) -> RunCheckpoints | None:
         """A run's checkpoints, or None (none asked for, or -- when not strict -- a run
-        that cannot have them: a steady one, or one that may remesh)."""
+        that cannot have them: a steady one, or one that may remesh); ``defaults``: the
+        scene's parameter defaults (:class:`~workbench.checkpoint.RunCheckpoints`)."""
         if self.checkpoint is None and self.resume is None:
             return None
         why = ("a time-dependent run (a steady one has no steps to go on from)" if steady
@@ -195,7 +197,7 @@ class RunContext:
             return None
         return RunCheckpoints(rec, log, started, path=self.checkpoint, every_s=self.every_s,
                               resume=self.resume, resume_path=self.resume_path,
-                              strict=self.strict)
+                              strict=self.strict, defaults=defaults)
 
 
 class SceneRun:
@@ -261,8 +263,10 @@ class SceneRun:
                                      "compiled": bool(getattr(problem, "realcompile", False))}
         if self.reference:
             self.meta["reference"] = self.reference
-        self.ck = self.context.checkpoints(self.rec, self.log, steady, self.remesh is not None,
-                                           self.wall0)
+        self.ck = self.context.checkpoints(
+            self.rec, self.log, steady, self.remesh is not None, self.wall0,
+            defaults={s.name: s.default for s in specs(type(self.config))}
+            if is_dataclass(self.config) else None)
         try:
             if steady:
                 solve_steady(problem, self.log)
