@@ -168,10 +168,10 @@ def _main(args) -> int:
     with ThreadPoolExecutor(max(1, args.parallel)) as pool:
         outs = list(pool.map(lambda v: run_variant(args.scene, args.set + v[1], args.threads,
                                                    envs.get(v[0])), variants))
-    for (name, _), out in zip(variants, outs):
+    for (name, _), out in zip(variants, outs, strict=True):
         out["env"] = envs.get(name, {})
     rows = []
-    for (name, sets), out in zip(variants, outs):
+    for (name, sets), out in zip(variants, outs, strict=True):
         rows.append(row_of(name, sets, out, outs[0] if rows else None))
     print_rows(rows)
     if args.json:

@@ -102,7 +102,7 @@ def test_readme_result_tables_name_their_source():
     measurement, or the published reference it is compared with, is recorded).
     """
     text = FENCE.sub("", README.read_text(encoding="utf-8")).splitlines()
-    section, header_next, missing, counted = None, False, [], 0
+    section, missing, counted = None, [], 0
     for i, line in enumerate(text):
         if line.startswith("## "):
             section = line.strip() if line.strip().startswith(TABLE_SECTIONS) else None
@@ -167,10 +167,10 @@ def test_readme_scene_numbers_are_the_validation_studys():
         round(row["value"]), round(row["paper"]["experiment"]), round(100 * row["difference"]))
     tip = re.search(r"tip under gravity (\d+) % off in x, (\d+) % in y", text)
     assert tip, "the actuator's row names its gravity tip distances"
-    for got, key in zip(tip.groups(), ("tip_dx_gravity_3d", "tip_dy_gravity_3d")):
+    for got, key in zip(tip.groups(), ("tip_dx_gravity_3d", "tip_dy_gravity_3d"), strict=True):
         assert int(got) == round(100 * abs(_validation_row("pneunet", key)["difference"]))
     full = re.search(r"([\d.]+) % and ([\d.]+) % joined over the whole depth", text)
     assert full, "the actuator's row names the full-depth link's gravity tip distances"
     for got, key in zip(full.groups(), ("tip_dx_gravity_3d_link_full",
-                                        "tip_dy_gravity_3d_link_full")):
+                                        "tip_dy_gravity_3d_link_full"), strict=True):
         assert float(got) == round(100 * abs(_validation_row("pneunet", key)["difference"]), 1)

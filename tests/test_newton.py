@@ -121,7 +121,8 @@ def test_the_ordering_variable_chooses_pardisos_ordering_and_rejects_others(monk
     linalg.factorize(a.mat, V.FreeDofs(), "pardiso", dim=2)
     assert a.mat.inverse_flags.ToDict()["ordering"] == "metis"
     monkeypatch.setenv(linalg.ORDERING_VARIABLE, "amd")
-    with pytest.raises(InputError, match="'amd' for parameter 'FSI_WORKBENCH_ORDERING'.*minimum_degree"):
+    with pytest.raises(InputError,
+                       match="'amd' for parameter 'FSI_WORKBENCH_ORDERING'.*minimum_degree"):
         linalg.factorize(a.mat, V.FreeDofs(), "pardiso", dim=2)
 
 

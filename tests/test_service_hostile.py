@@ -90,7 +90,8 @@ def test_non_finite_numbers_in_a_sweep_are_422(api, number, template, loc):
 def test_integer_beyond_float_range_is_422(api):
     entry = detail_of(api.post("/jobs", json={"scene": "turek_hron",
                                               "params": {"dt": 10**400}}))[0]
-    assert entry["loc"] == ["body", "params", "dt"] and entry["allowed"].startswith("a number >= 0.0")
+    assert entry["loc"] == ["body", "params", "dt"]
+    assert entry["allowed"].startswith("a number >= 0.0")
     assert len(entry["value"]) < 100
     entry = detail_of(api.post("/jobs", json={"scene": "turek_hron",
                                               "params": {"order": -10**400}}))[0]

@@ -421,7 +421,7 @@ def _lengths(loop, problem):
     """Run ``loop``; the (start, length) of every accepted step."""
     ends = [problem.time.Get()]
     loop.run(problem, lambda s, t: ends.append(t), check=lambda s, t: ends.append(t))
-    return [(a, b - a) for a, b in zip(ends, ends[1:])]
+    return [(a, b - a) for a, b in zip(ends, ends[1:], strict=False)]
 
 
 def test_the_controller_meets_the_grid_and_the_events_exactly():
