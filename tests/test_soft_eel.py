@@ -95,7 +95,9 @@ def test_calibrated_modulus_scales_with_the_muscle_force():
     base = {"order": 2, "body_h": 0.005}
     E1 = se.calibrate_modulus(make_config(se.Config, base))
     E2 = se.calibrate_modulus(make_config(se.Config, {**base, "muscle_force": 80.0}))
-    assert E1 > 0 and E2 == pytest.approx(2 * E1, rel=1e-9)  # linear elasticity
+    # linear elasticity: exact but for the direct solve's round-off on a difference of
+    # centroids, which moves by a few 1e-9 with the factorisation's threads and order
+    assert E1 > 0 and E2 == pytest.approx(2 * E1, rel=1e-7)
 
 
 def test_the_two_calibrations_ask_the_same_robot_for_their_shortenings():
