@@ -73,7 +73,8 @@ class Config:
     average_cycles: int = param(1, "", "last full cycles the mean axial force and tail amplitude "
                                 "are taken over (docs/parameters.md)", min=1,
                                 max=50)
-    steps_per_cycle: int = param(60, "", "time steps per activation cycle", min=8, max=5000)
+    steps_per_cycle: int = param(240, "", "time steps per activation cycle "
+                                 "(docs/parameters.md)", min=8, max=5000)
     max_halvings: int = wp.max_halvings_param(4)
     time_tolerance: float = wp.time_tolerance_param()
     ramp_cycles: float = param(0.5, "", "cycles over which inflow and muscle forces ramp in, "

@@ -592,6 +592,10 @@ _EEL_SCREEN = {"mode": "imposed", "swim_speed": 0.028, "frequency": 0.9, "cycles
                "discard_cycles": 2, "body_h": 0.005, "far_h": 0.04, "tank_length": 0.7,
                "head_distance": 0.1, "steps_per_cycle": 40}
 
+#: the steps per cycle of the self-propelled case's time-step rungs (the default: 240)
+EEL_STEP_RUNGS = (60, 120)
+_EEL_STEP_RUNGS = tuple(f"eel_self_propelled_09hz_spc{n}" for n in EEL_STEP_RUNGS)
+
 #: the muscle forces (N) of the sensitivity study of the body wave to the fluid's share
 #: of the load (Sec. 2.3: in the robot the backbone's springiness is negligible)
 EEL_FORCE_LADDER = (10.0, 2.5)
@@ -606,20 +610,27 @@ def _force_name(f: float) -> str:
 _EEL_SCREEN_QUICK = {**_EEL_QUICK, "discard_cycles": 5}
 _EEL_READING_QUICK = {**_EEL_SCREEN_QUICK, "cycles": 0.125}
 
+# the imposed cases' stored runs took 60 steps per cycle (18.5 ms), the default until the
+# self-propelled run's time-step ladder 60-120-240 (docs/scenes/soft_eel.md, 'The time step')
+_EEL_IMPOSED = {"mode": "imposed", "swim_speed": 0.028, "frequency": 0.9, "cycles": 11,
+                "discard_cycles": 5, "steps_per_cycle": 60}
+
 EEL_CASES = (
     Case("eel_self_propelled_09hz", "soft_eel", {"mode": "self_propelled", "frequency": 0.9},
          _EEL_QUICK, "self-propelled, 0.9 Hz, 11 cycles, muscle-length calibration; the "
-         "default run (80 min on 2 threads), from its stored decomposition",
-         stored="figures/eel_modes/modes.json"),
-    Case("eel_imposed_paper", "soft_eel",
-         {"mode": "imposed", "swim_speed": 0.028, "frequency": 0.9, "cycles": 11,
-          "discard_cycles": 5}, _EEL_QUICK,
-         "the paper's simulation: inflow 28 mm/s imposed, 11 cycles, 5 discarded"),
-    Case("eel_imposed_paper_stroke", "soft_eel",
-         {"mode": "imposed", "swim_speed": 0.028, "frequency": 0.9, "cycles": 11,
-          "discard_cycles": 5, "calibration": "stroke"}, _EEL_QUICK,
-         "as eel_imposed_paper, the other reading of the calibration (Sec. 2.3): the "
-         "stroke lambda L_n from rest"),
+         "default run (240 steps per cycle, 39 min on one thread), from its stored "
+         "decomposition", stored="figures/eel_modes/modes.json"),
+    Case("eel_imposed_paper", "soft_eel", _EEL_IMPOSED, _EEL_QUICK,
+         "the paper's simulation: inflow 28 mm/s imposed, 11 cycles, 5 discarded; 60 steps "
+         "per cycle"),
+    Case("eel_imposed_paper_stroke", "soft_eel", {**_EEL_IMPOSED, "calibration": "stroke"},
+         _EEL_QUICK, "as eel_imposed_paper, the other reading of the calibration (Sec. 2.3): "
+         "the stroke lambda L_n from rest"),
+    *(Case(f"eel_self_propelled_09hz_spc{n}", "soft_eel",
+           {"mode": "self_propelled", "frequency": 0.9, "steps_per_cycle": n}, _EEL_QUICK,
+           f"as eel_self_propelled_09hz at {n} steps per cycle ({1e3 / (0.9 * n):.1f} ms): "
+           "a time-step rung, from its stored decomposition",
+           stored=f"figures/eel_modes_spc{n}/modes.json") for n in EEL_STEP_RUNGS),
     Case("eel_screen_coarse", "soft_eel", _EEL_SCREEN, _EEL_SCREEN_QUICK,
          "screening the body wave: imposed 28 mm/s on the coarse mesh (5 mm / 40 mm, "
          "40 steps per cycle), 4 cycles, 2 discarded; the scene's defaults otherwise"),
@@ -650,6 +661,7 @@ EEL_CASES = (
          "here that harmonic is at 4.0 Hz)"),
 )
 
+_EEL_SCREENS = [c for c in EEL_CASES if c.name.startswith("eel_screen")]
 _WAVE_WHERE = "Sec. 3.2, text on Fig. 16 (markers A1-A7 from modes 2-3)"
 #: the excitation's own wavelength beside the body's
 _DRIVE = {"drive": drive_wavelength_ratio,
@@ -668,7 +680,8 @@ EEL_ROWS = (
         evidence={"last_change": quantity("swim_speed_change"),
                   "spread": quantity("swim_speed_spread"),
                   "slip_ratio": slip_ratio, "experiment_slip_ratio": experiment_slip_ratio,
-                  "speed_at_0.63_m_s": speed_at_wavelength(0.63)}),
+                  "speed_at_0.63_m_s": speed_at_wavelength(0.63)},
+        rungs=_EEL_STEP_RUNGS),
     Row("wavelength_imposed", "wavelength / body length, midline modes", "eel_imposed_paper",
         quantity("wavelength_ratio"), "", 1.0, {"experiment": 0.63}, _WAVE_WHERE,
         "imposed 28 mm/s, cycles 6-11, modes 2-3", "within 0.5-0.8 (anguilliform band)",
@@ -691,15 +704,16 @@ EEL_ROWS = (
     Row("wavelength_self_propelled", "wavelength / body length, self-propelled",
         "eel_self_propelled_09hz", quantity("wavelength_ratio"), "", 1.0,
         {"experiment": 0.63}, _WAVE_WHERE, "self-propelled at 0.9 Hz",
-        "within 0.5-0.8 (anguilliform band)", between(0.5, 0.8), evidence=_DRIVE),
+        "within 0.5-0.8 (anguilliform band)", between(0.5, 0.8), evidence=_DRIVE,
+        rungs=_EEL_STEP_RUNGS),
     *(Row(f"wavelength_{c.name.removeprefix('eel_')}",
           f"wavelength / body length, coarse screen, {label}", c.name,
           quantity("wavelength_ratio"), "", 1.0, {"experiment": 0.63}, _WAVE_WHERE,
           "imposed 28 mm/s, coarse mesh, cycles 3-4, modes 2-3", evidence=_SCREEN)
-      for c, label in zip(EEL_CASES[3:], ("defaults", "stroke calibration", "lag T/3",
-                                          *(f"{f:g} N muscles" for f in EEL_FORCE_LADDER),
-                                          "rigid motion suppression",
-                                          "rigid motion suppression, 0.8 Hz"),
+      for c, label in zip(_EEL_SCREENS, ("defaults", "stroke calibration", "lag T/3",
+                                         *(f"{f:g} N muscles" for f in EEL_FORCE_LADDER),
+                                         "rigid motion suppression",
+                                         "rigid motion suppression, 0.8 Hz"),
                           strict=True)),
 )
 
@@ -863,13 +877,13 @@ FINDINGS = {
         "tube until the Toolkit's geometry (its .STEP files) settles it "
         "(docs/scenes/pneunet.md, 'Validation: the sag under gravity')"),
     **dict.fromkeys(
-        ["wavelength_imposed", "wavelength_fluid_imposed", "wavelength_with_tail_imposed",
-         "wavelength_self_propelled"],
+        ["wavelength_imposed", "wavelength_fluid_imposed", "wavelength_with_tail_imposed"],
         "measured: the modelled body swings at its drive's kinematic wave. A body whose "
         "segments bend exactly as their activations, held free (the paper's rigid motion "
         "suppression; kinematic_free), has a wave of 1.00 body lengths A1-A7 at the T/6 lag "
-        "of Fig. 5 and 1.64 at a T/3 lag; the FSI bodies' are 1.06-1.10 (1.09 "
-        "self-propelled) and, on the coarse screen, 1.01 and 1.39. Clamped at the head and "
+        "of Fig. 5 and 1.64 at a T/3 lag; the FSI bodies' are 1.06-1.12 (self-propelled: "
+        "the wavelength_self_propelled row) and, on the coarse screen, 1.01 and 1.39. "
+        "Clamped at the head and "
         "quasi-static the same kinematics would stand (kinematic_clamped 5.9): at 0.9 Hz "
         "the body's and the water's inertia, not the clamp, hold its rigid motion. Neither "
         "Fig. 5 reading has a kinematic wave near 0.63, and the readings screened move the "
@@ -879,12 +893,28 @@ FINDINGS = {
         "paper says its robot's waves do not follow the excitation (Sec. 5): the model's "
         "do (docs/scenes/soft_eel.md, 'Validation: the body wave and the speed')"),
     "swim_speed_09hz": (
-        "the speed gap is the wavelength gap at the experiment's slip: the run's slip ratio "
-        "U / (lambda f) is 0.131 on its 1.09-body-length wave, the experiment's 0.137 on "
-        "0.63, and at the run's slip a 0.63 wave swims 26.8 mm/s (speed_at_0.63). "
-        "Arithmetic at a constant slip, not a run: over 0.5-2 Hz the project's slip ranges "
-        "0.04-0.54 at nearly the same wave, and no run with a shorter body wave has been "
-        "self-propelled; no reading tried shortens the wave (the wavelength rows)"),
+        "converging in the time step: 46.4, 37.4 and 36.5 mm/s at 60, 120 and 240 steps "
+        "per cycle (the default; the rungs). At 240 the speed holds 35.9-36.5 mm/s at the "
+        "ends of cycles 5-11 (spread 0.12 mm/s over cycles 6-11; 0.7 mm/s at 120); at 60 "
+        "each cycle's mean force scattered by +-0.03 N and three runs ended at 46-61 mm/s. "
+        "The gap follows the wavelength gap: on the body's wave of about 1.06 body lengths "
+        "(the wavelength_self_propelled row) the run's slip ratio U / (lambda f) is 0.106, "
+        "the experiment's 0.137 on 0.63, and at the run's slip a 0.63 wave would swim "
+        "about 22 mm/s (slip_ratio and speed_at_0.63 here take the midline modes 2-3's "
+        "0.88, which the time step does not settle). Arithmetic at a constant slip, not a "
+        "run: over 0.5-2 Hz the project's slip ranges 0.04-0.54 at nearly the same wave, "
+        "and no run with a shorter body wave has been self-propelled; no reading tried "
+        "shortens the wave (the wavelength rows)"),
+    "wavelength_self_propelled": (
+        "the midline's modes 2-3 are not settled by the time step: 1.093, 1.051 and 0.885 "
+        "at 60, 120 and 240 steps per cycle (the rungs), as the modes' energies reorder "
+        "(modes 1-4: 85.6, 12.8, 0.9, 0.6 % at 60; 74.5, 23.6, 1.7, 0.1 % at 120; 65.4, "
+        "16.3, 14.4, 2.8 % at 240, where modes 2 and 3 are nearly equal and their pair is "
+        "no single travelling wave: with the tail marker its fit gives 1.62 over body and "
+        "tail). Modes 1-3 give 1.07 and 1.06 at 120 and 240, the fluid-field decomposition "
+        "(the paper's) 1.108 and 1.116: the body's wave is 1.06-1.12 body lengths, its "
+        "drive's kinematic wave (1.00) as on the imposed case (the wavelength_imposed "
+        "row's finding; docs/scenes/soft_eel.md, 'The time step')"),
     "wavelength_imposed_stroke": (
         "no full cycle, no wavelength, as on its coarse screen (eel_screen_coarse_stroke, "
         "t = 0.58 s): with the muscles still ramping in, A5 and A6 swing 65 and 85 mm off "
