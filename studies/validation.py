@@ -594,7 +594,13 @@ _EEL_SCREEN = {"mode": "imposed", "swim_speed": 0.028, "frequency": 0.9, "cycles
 
 #: the steps per cycle of the self-propelled case's time-step rungs (the default: 240)
 EEL_STEP_RUNGS = (60, 120)
-_EEL_STEP_RUNGS = tuple(f"eel_self_propelled_09hz_spc{n}" for n in EEL_STEP_RUNGS)
+
+
+def _step_rung(n: int) -> str:
+    return f"eel_self_propelled_09hz_spc{n}"
+
+
+_EEL_STEP_RUNGS = tuple(_step_rung(n) for n in EEL_STEP_RUNGS)
 
 #: the muscle forces (N) of the sensitivity study of the body wave to the fluid's share
 #: of the load (Sec. 2.3: in the robot the backbone's springiness is negligible)
@@ -626,7 +632,7 @@ EEL_CASES = (
     Case("eel_imposed_paper_stroke", "soft_eel", {**_EEL_IMPOSED, "calibration": "stroke"},
          _EEL_QUICK, "as eel_imposed_paper, the other reading of the calibration (Sec. 2.3): "
          "the stroke lambda L_n from rest"),
-    *(Case(f"eel_self_propelled_09hz_spc{n}", "soft_eel",
+    *(Case(_step_rung(n), "soft_eel",
            {"mode": "self_propelled", "frequency": 0.9, "steps_per_cycle": n}, _EEL_QUICK,
            f"as eel_self_propelled_09hz at {n} steps per cycle ({1e3 / (0.9 * n):.1f} ms): "
            "a time-step rung, from its stored decomposition",
