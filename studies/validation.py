@@ -616,10 +616,8 @@ def _force_name(f: float) -> str:
 _EEL_SCREEN_QUICK = {**_EEL_QUICK, "discard_cycles": 5}
 _EEL_READING_QUICK = {**_EEL_SCREEN_QUICK, "cycles": 0.125}
 
-# the imposed cases' stored runs took 60 steps per cycle (18.5 ms), the default until the
-# self-propelled run's time-step ladder 60-120-240 (docs/scenes/soft_eel.md, 'The time step')
 _EEL_IMPOSED = {"mode": "imposed", "swim_speed": 0.028, "frequency": 0.9, "cycles": 11,
-                "discard_cycles": 5, "steps_per_cycle": 60}
+                "discard_cycles": 5}
 
 EEL_CASES = (
     Case("eel_self_propelled_09hz", "soft_eel", {"mode": "self_propelled", "frequency": 0.9},
@@ -627,11 +625,13 @@ EEL_CASES = (
          "default run (240 steps per cycle, 39 min on one thread), from its stored "
          "decomposition", stored="figures/eel_modes/modes.json"),
     Case("eel_imposed_paper", "soft_eel", _EEL_IMPOSED, _EEL_QUICK,
-         "the paper's simulation: inflow 28 mm/s imposed, 11 cycles, 5 discarded; 60 steps "
-         "per cycle"),
-    Case("eel_imposed_paper_stroke", "soft_eel", {**_EEL_IMPOSED, "calibration": "stroke"},
+         "the paper's simulation: inflow 28 mm/s imposed, 11 cycles, 5 discarded"),
+    # its stored run took 60 steps per cycle (18.5 ms), the default until the self-propelled
+    # run's time-step ladder 60-120-240 (docs/scenes/soft_eel.md, 'The time step')
+    Case("eel_imposed_paper_stroke", "soft_eel",
+         {**_EEL_IMPOSED, "calibration": "stroke", "steps_per_cycle": 60},
          _EEL_QUICK, "as eel_imposed_paper, the other reading of the calibration (Sec. 2.3): "
-         "the stroke lambda L_n from rest"),
+         "the stroke lambda L_n from rest; 60 steps per cycle"),
     *(Case(_step_rung(n), "soft_eel",
            {"mode": "self_propelled", "frequency": 0.9, "steps_per_cycle": n}, _EEL_QUICK,
            f"as eel_self_propelled_09hz at {n} steps per cycle ({1e3 / (0.9 * n):.1f} ms): "
@@ -884,6 +884,11 @@ FINDINGS = {
         "(docs/scenes/pneunet.md, 'Validation: the sag under gravity')"),
     **dict.fromkeys(
         ["wavelength_imposed", "wavelength_fluid_imposed", "wavelength_with_tail_imposed"],
+        "at 240 steps per cycle (60 before) the midline's modes 2-3 give 0.87 (1.10 at "
+        "60): modes 2 and 3 carry nearly equal energy (16.0 and 14.3 %; modes 1-5: 64.1, "
+        "16.0, 14.3, 3.0, 2.6 %), as on the self-propelled run, and their pair is no single "
+        "travelling wave (with the tail marker its fit gives 1.58); modes 1-3 give 1.06, "
+        "the fluid-field decomposition (the paper's) 1.11 (1.06 at 60). Also "
         "measured: the modelled body swings at its drive's kinematic wave. A body whose "
         "segments bend exactly as their activations, held free (the paper's rigid motion "
         "suppression; kinematic_free), has a wave of 1.00 body lengths A1-A7 at the T/6 lag "
