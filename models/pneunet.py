@@ -146,6 +146,7 @@ class Config:
                                         "(docs/parameters.md)")
     smagorinsky: float = wp.smagorinsky_param()
     eddy_viscosity: str = wp.eddy_viscosity_param()
+    convection_velocity: str = wp.convection_velocity_param()
     time_scheme: str = wp.time_scheme_param("implicit_euler", "time discretisation "
                                             "(docs/parameters.md)")
     theta_shift: float = wp.theta_shift_param(doc="c of the shifted Crank-Nicolson scheme")
@@ -705,7 +706,8 @@ def build_problem(config: Config, mesh, steady: bool = False, air_as_solid: bool
     if config.model == "fsi" and not air_as_solid:
         fluid = FluidModel(rho=RHO_AIR, nu=MU_AIR / RHO_AIR, region="air",
                            smagorinsky=config.smagorinsky,
-                           eddy_viscosity=config.eddy_viscosity)
+                           eddy_viscosity=config.eddy_viscosity,
+                           convection_velocity=config.convection_velocity)
     fixed = config.clamp_boundaries
     bcs = BoundaryConditions(velocity_dirichlet=fixed, displacement_dirichlet=fixed,
                              backflow="inlet" if fluid is not None else "",

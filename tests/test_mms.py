@@ -53,6 +53,7 @@ from ngsolve import (
 
 from workbench.fluid import FluidModel
 from workbench.materials import NeoHooke, StVenantKirchhoff
+from workbench.newton import NewtonSettings
 from workbench.problem import BoundaryConditions, MonolithicProblem
 from workbench.solid import SolidModel
 from workbench.timestepping import SolveLog, TimeLoop, solve_steady
@@ -194,19 +195,24 @@ def test_steady_navier_stokes_fixed_mesh(k, levels):
 
 # --------------------------------------- 2. Navier-Stokes on a moving mesh
 def moving_mesh_run(k, level, *, dt=0.1, t_end=0.2, t0=0.0, scheme="implicit_euler",
-                    mesh_velocity=True, smagorinsky=0.0, eddy_viscosity="explicit"):
-    """ALE run from the exact state at t0 on the mesh moving with d = t D_RATE.
+                    mesh_velocity=True, smagorinsky=0.0, eddy_viscosity="explicit",
+                    convection_velocity="implicit", from_rest=False, log=None, newton=None):
+    """ALE run from the exact state at t0 (``from_rest``: from v = 0) on the mesh moving
+    with d = t D_RATE.
 
     Returns (problem, errors at the final time).
     """
     mesh = unit_square(level, "fluid")
     fluid = FluidModel(RHO, NU, body_force=lambda t: fluid_forcing(t, mesh_velocity),
-                       smagorinsky=smagorinsky, eddy_viscosity=eddy_viscosity)
+                       smagorinsky=smagorinsky, eddy_viscosity=eddy_viscosity,
+                       convection_velocity=convection_velocity)
     problem = MonolithicProblem(mesh, order=k, fluid=fluid, bcs=fluid_bcs(),
-                                mesh_motion=lambda t: t * D_RATE)
+                                mesh_motion=lambda t: t * D_RATE, newton=newton)
     problem.time.Set(t0)
-    problem.component("v").Set(V_EX)
-    TimeLoop(dt=dt, t_end=t_end, scheme=scheme).run(problem, after_step=lambda step, t: None)
+    if not from_rest:
+        problem.component("v").Set(V_EX)
+    TimeLoop(dt=dt, t_end=t_end, scheme=scheme, log=log or SolveLog()).run(
+        problem, after_step=lambda step, t: None)
     return problem, fluid_errors(problem, k, problem.time.Get())
 
 
@@ -275,6 +281,43 @@ def test_smagorinsky_eddy_viscosity_vanishes_under_refinement(eddy_viscosity):
           f"{gaps[2]:.3e}, orders {rates[0]:.2f} {rates[1]:.2f}")
     assert gaps[0] > 1e-3
     assert rates[1] > 1.7
+
+
+def test_extrapolated_convection_is_linear_and_exact_for_a_steady_flow():
+    """Convected by the velocity extrapolated from the last two levels, a time step's
+    flow on a given mesh is an Oseen problem, linear in (v, p): each step converges in
+    one Newton iteration on a fresh Jacobian.  The manufactured velocity is steady in the
+    reference frame, so the extrapolation is exact but for the discrete solution's change
+    with the moving mesh, and the error is the implicit convection's (the spatial one) to
+    within a per cent (measured: 0.26 % in L2(v))."""
+    log = SolveLog()
+    oseen = moving_mesh_run(2, 1, dt=0.05, convection_velocity="extrapolated", log=log,
+                            newton=NewtonSettings(reuse=False))
+    implicit = moving_mesh_run(2, 1, dt=0.05)
+    print(f"\nL2(v) extrapolated convection {oseen[1][0]:.4e}, implicit {implicit[1][0]:.4e}; "
+          f"Newton iterations {log.newton_iterations} in {log.steps} steps")
+    assert oseen[0].gfu_star is not None and implicit[0].gfu_star is None
+    assert log.newton_iterations == log.steps
+    for a, b in zip(oseen[1], implicit[1], strict=True):
+        assert a == pytest.approx(b, rel=1e-2)
+
+
+def test_extrapolated_convection_is_first_order_consistent():
+    """From rest the flow changes in time, and the extrapolated convecting velocity
+    differs from the new level by O(dt^2) per step: the distance between the two runs
+    at t = 0.2 falls at first order (or faster) in dt."""
+    def gap(dt):
+        runs = [moving_mesh_run(2, 1, dt=dt, from_rest=True, convection_velocity=c)[0]
+                for c in ("implicit", "extrapolated")]
+        diff = runs[0].component("v") - runs[1].component("v")
+        return math.sqrt(Integrate(InnerProduct(diff, diff), runs[0].mesh, order=4))
+
+    gaps = [gap(0.2 / n) for n in (4, 8, 16)]
+    orders = [math.log2(gaps[i] / gaps[i + 1]) for i in range(2)]
+    print(f"\n|v_implicit - v_extrapolated| at t = 0.2: {gaps[0]:.3e} {gaps[1]:.3e} "
+          f"{gaps[2]:.3e}, orders {orders[0]:.2f} {orders[1]:.2f}")
+    assert gaps[0] > 1e-6
+    assert orders[1] > 0.9
 
 
 def test_moving_mesh_run_started_at_positive_time():

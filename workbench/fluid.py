@@ -52,6 +52,14 @@ class FluidModel:
         level, known data; ``"implicit"``: |S| of the unknown new level, in
         the residual and its Jacobian (the old level's terms take the old
         state's).  At a first step from rest the explicit one is zero.
+    convection_velocity:
+        The velocity that convects the new level's momentum in a time step:
+        ``"implicit"`` (default), the unknown itself (the momentum balance is
+        nonlinear in it); ``"extrapolated"``, the state extrapolated to the new
+        level from the last two (known data: the step's flow problem is an
+        Oseen problem, linear in the velocity on a given geometry; first-order
+        consistent, as implicit Euler is).  Steady solves always take the
+        unknown.
     """
 
     rho: float
@@ -62,19 +70,34 @@ class FluidModel:
     friction: float = 0.0
     smagorinsky: float = 0.0
     eddy_viscosity: str = "explicit"
+    convection_velocity: str = "implicit"
 
     #: The ways :attr:`eddy_viscosity` may take |S|.
     EDDY_VISCOSITIES = ("explicit", "implicit")
+    #: The velocities :attr:`convection_velocity` may name.
+    CONVECTION_VELOCITIES = ("implicit", "extrapolated")
 
     def __post_init__(self):
-        if self.eddy_viscosity not in self.EDDY_VISCOSITIES:
-            raise ValueError(f"eddy_viscosity {self.eddy_viscosity!r}: allowed "
-                             f"{', '.join(self.EDDY_VISCOSITIES)}")
+        for name, allowed in (("eddy_viscosity", self.EDDY_VISCOSITIES),
+                              ("convection_velocity", self.CONVECTION_VELOCITIES)):
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"{name} {getattr(self, name)!r}: allowed "
+                                 f"{', '.join(allowed)}")
 
     @property
     def eddy_implicit(self) -> bool:
         """Whether the eddy viscosity is taken from the unknown new level."""
         return bool(self.smagorinsky) and self.eddy_viscosity == "implicit"
+
+    @property
+    def eddy_explicit(self) -> bool:
+        """Whether the eddy viscosity is taken from the extrapolated state."""
+        return bool(self.smagorinsky) and self.eddy_viscosity == "explicit"
+
+    @property
+    def needs_extrapolated_state(self) -> bool:
+        """Whether a time step's terms use the state extrapolated to the new level."""
+        return self.eddy_explicit or self.convection_velocity == "extrapolated"
 
     @property
     def mu(self) -> float:
@@ -99,12 +122,13 @@ def eddy_viscosity(model: FluidModel, v_star, kin_star):
                                                                  + 1e-30)
 
 
-def momentum(model: FluidModel, v, w, kin, nu_t=None):
+def momentum(model: FluidModel, v, w, kin, nu_t=None, convecting=None):
     """Viscous, convective and friction part of the momentum residual (no pressure, no
     time derivative).
 
     ``kin`` holds J and F^{-1} of the mesh map at the same time level as
-    ``v``.  This is the part the theta scheme weights.
+    ``v``.  This is the part the theta scheme weights.  ``convecting``: the
+    velocity that convects the momentum, ``v`` itself where None.
     """
     J, Finv = kin.J, kin.Finv
     gv = Grad(v) * Finv
@@ -112,7 +136,8 @@ def momentum(model: FluidModel, v, w, kin, nu_t=None):
     mu = model.mu if nu_t is None else model.mu + model.rho * nu_t
     out = J * mu * InnerProduct(gv + gv.trans, gw)
     if model.convection:
-        out = out + model.rho * J * InnerProduct(gv * v, w)
+        out = out + model.rho * J * InnerProduct(gv * (v if convecting is None else convecting),
+                                                 w)
     if model.friction:
         out = out + model.friction * J * InnerProduct(v, w)
     return out

@@ -160,14 +160,18 @@ class FormBuilder:
         v, pr, w, q = self.trial.get("v"), self.trial.get("p"), self.test["v"], self.test["p"]
         v0, d, d0, rf = self.old.get("v"), self.d, self.d0, m.region
         self.kin = kin = MeshMap(d, p.dim)
-        nu_t = nu_t_old = None
+        nu_t = nu_t_old = v_conv = None
         if p.gfu_star is not None:
             star = p._split(p.gfu_star.components)
-            kin_star = MeshMap(star["d"], p.dim) if p.has_d else kin
-            nu_t = nu_t_old = fl.eddy_viscosity(m, star["v"], kin_star)
-        elif m.eddy_implicit:
+            if m.eddy_explicit:
+                kin_star = MeshMap(star["d"], p.dim) if p.has_d else kin
+                nu_t = nu_t_old = fl.eddy_viscosity(m, star["v"], kin_star)
+            if m.convection_velocity == "extrapolated":
+                v_conv = star["v"]
+        if m.eddy_implicit:
             nu_t = fl.eddy_viscosity(m, v, kin)
-        mom = fl.momentum(m, v, w, kin, nu_t) + fl.pressure_term(pr, w, kin.J * kin.Finv)
+        mom = (fl.momentum(m, v, w, kin, nu_t, v_conv)
+               + fl.pressure_term(pr, w, kin.J * kin.Finv))
         self.a.add(rf, fl.continuity(v, q, kin))
         if p.steady:
             self.a.add(rf, mom)
@@ -184,7 +188,8 @@ class FormBuilder:
             mesh_now = None
         self.a.add(rf, fl.time_derivative(m, v, v0, w, dt, J_mass,
                                           (d, d0, kin, kin0, th) if moving else None)
-                   + th * fl.momentum(m, v, w, kin, nu_t) + fl.pressure_term(pr, w, JFinv))
+                   + th * fl.momentum(m, v, w, kin, nu_t, v_conv)
+                   + fl.pressure_term(pr, w, JFinv))
         if m.eddy_implicit:  # the old level's momentum with the old level's |S|
             nu_t_old = fl.eddy_viscosity(m, v0, kin0)
         self.b.add(rf, (1 - th) * fl.momentum(m, v0, w, kin0, nu_t_old))

@@ -269,6 +269,12 @@ def eddy_viscosity_param() -> Any:
                  "implicit (new level) (docs/parameters.md)", choices=("explicit", "implicit"))
 
 
+def convection_velocity_param() -> Any:
+    """The scenes' ``convection_velocity`` parameter (``FluidModel.convection_velocity``)."""
+    return param("implicit", "", "momentum convected by: implicit (the unknown) or extrapolated "
+                 "(an Oseen step) (docs/parameters.md)", choices=("implicit", "extrapolated"))
+
+
 def vtk_param() -> Any:
     """The scenes' ``vtk`` parameter (``Recorder(vtk=)``)."""
     return param(False, "", "write fields to VTK (.vtu + .pvd) in the output directory")

@@ -258,9 +258,10 @@ class MonolithicProblem:
         self.gfu_old = GridFunction(self.X)
         self._extrapolated = self.gfu.vec.CreateVector()
         self._change = self.gfu.vec.CreateVector()  # the step's change, for _state_test
-        # the state extrapolated to the new level, for the explicit eddy viscosity
-        self.gfu_star = (GridFunction(self.X) if fluid is not None and fluid.smagorinsky
-                         and not fluid.eddy_implicit and not steady else None)
+        # the state extrapolated to the new level, for the explicit eddy viscosity and the
+        # extrapolated convecting velocity
+        self.gfu_star = (GridFunction(self.X) if fluid is not None and not steady
+                         and fluid.needs_extrapolated_state else None)
         self._have_previous = False
         self._extrapolating = self._later = False
         self._step_reference = None  # NewtonSettings.step_reference 'last_level'
@@ -553,7 +554,7 @@ class MonolithicProblem:
         self.dt.Set(dt)
         self.theta.Set(theta)
         # the new level extrapolated from the last two (dt ratio r; 2 x_n - x_{n-1} for
-        # an unchanged step): the Newton start, and the eddy viscosity's state
+        # an unchanged step): the Newton start, and the state of the explicit terms
         if self._have_previous:
             r = dt / dt_previous
             self._extrapolated.data = (1.0 + r) * self.gfu.vec - r * self.gfu_old.vec
