@@ -772,6 +772,11 @@ PNEUNET_CASES = (
          "3D FSI, gravity, 0 -> 50 kPa over 1 s in 0.01 s steps" + _RAMP_MESH),
     Case("pneunet_ramp01s_3d", "pneunet", _FAST_RAMP_3D, _FAST_RAMP_QUICK,
          "3D FSI, no gravity, 0 -> 50 kPa over 0.1 s" + _RAMP_MESH),
+    Case("pneunet_ramp01s_3d_extrapolated", "pneunet",
+         {**_FAST_RAMP_3D, "convection_velocity": "extrapolated"}, _FAST_RAMP_QUICK,
+         "as pneunet_ramp01s_3d with the momentum convected by the velocity extrapolated "
+         "from the last two levels (an Oseen step, linear in the velocity): the time "
+         "linearisation's rung, which takes the jets in whole 1 ms steps"),
     Case("pneunet_ramp01s_3d_coarse_air", "pneunet",
          {k: v for k, v in _FAST_RAMP_3D.items() if k != "h_channel"},
          _FAST_RAMP_QUICK, "as pneunet_ramp01s_3d on the coarser air mesh (h_air = h, one "
@@ -851,7 +856,11 @@ PNEUNET_ROWS = (
         "App. B, text on Fig. A1 (at the first steps)", "1 s ramp, gravity",
         compare="simulation", evidence={"at_time_s": time_of_max("dP_last")}),
     *_fast_ramp_rows("pneunet_ramp01s_3d", "", "", "0.1 s ramp, no gravity", True,
-                     rungs=("pneunet_ramp01s_3d_coarse_air",)),
+                     rungs=("pneunet_ramp01s_3d_coarse_air",
+                            "pneunet_ramp01s_3d_extrapolated")),
+    *_fast_ramp_rows("pneunet_ramp01s_3d_extrapolated", "_3d_extrapolated",
+                     ", convection by the extrapolated velocity",
+                     "0.1 s ramp, no gravity; convection_velocity=extrapolated", False),
     Row("inflation_lead_ramp1s", "last chamber's lead in inflating over the first",
         "pneunet_ramp1s_3d", inflation_lead, "s", 1.0, {"simulation": "about 0 (uniform)"},
         "Sec. 3 and App. B: 'inflate uniformly'", "1 s ramp, gravity", compare=""),
@@ -987,10 +996,14 @@ FINDINGS = {
         "second cycle on), and a tail of 7.49 mm against 7.77 mm "
         "(docs/scenes/robotic_fish.md, 'The force sweep's square drive')"),
     "dP_ave_max_ramp01s": (
-        "in progress, from the run's checkpoint at t = 18 ms (18 of its 100 steps): dP_ave "
-        "rose with the inlet pressure to 3 820 Pa at 16-18 ms (P = 8-9 kPa; 42-84 % of P "
-        "from 1 ms on), 2.5 times the paper's 1 500 Pa; an earlier run of the case reached 29 ms "
-        "(3 860 Pa at 17 ms, 3 120 Pa at 29 ms). The 2D section under the same ramp peaks at "
+        "in progress, from the run's checkpoint at t = 27 ms (27 of its 100 steps, halved "
+        "down to 1/16 from the walls' contact at 13.5 ms on): dP_ave rose with the inlet "
+        "pressure to 3 816 Pa at 18 ms (P = 9 kPa; 0.24-0.84 P from 1 ms on) and fell to "
+        "3 208 Pa at 27 ms, 2.5 times the paper's 1 500 Pa. Its rung with the momentum "
+        "convected by the extrapolated velocity (pneunet_ramp01s_3d_extrapolated), which "
+        "takes every 1 ms step whole, agrees to 1-2 % up to the contact and is 25 % higher at "
+        "27 ms; at 60 ms it has risen again with P to 5 403 Pa (0.18 P; "
+        "dP_ave_max_ramp01s_3d_extrapolated). The 2D section under the same ramp peaks at "
         "the start as the paper's does, 655 Pa at 4 ms (dP_ave_max_ramp01s_2d): the 3D half's "
         "chambers are fed through the 2 mm inlet tube at 35-40 m/s, the section's through a "
         "slot over its whole depth at 20 m/s at most; what else sets the 3D deficit (the "
@@ -1000,23 +1013,40 @@ FINDINGS = {
         "its dP_ave stays at 5.2-5.7 kPa from 20 to 50 ms and rises with the inlet pressure "
         "to its maximum, 9 100 Pa (0.18 P), at the ramp's end, where the paper's has "
         "fallen from its early peak; three cells are not shown to be converged "
-        "(docs/scenes/pneunet.md, 'Validation: the fast ramp')"),
+        "(docs/scenes/pneunet.md, 'Validation: the fast ramp', 'The convecting velocity')"),
     "dP_first_min_ramp01s": (
-        "in progress, from the run's checkpoint at t = 18 ms: dP_first has stayed positive "
-        "(186-1 740 Pa), the first chamber's walls below the inlet's pressure, the paper's "
-        "above it; the 2D section stays positive over the whole ramp too (min 17 Pa, "
-        "dP_first_min_ramp01s_2d), and on the coarse air mesh over the whole ramp "
-        "(160-4 660 Pa, rising with P): in "
+        "in progress, from the run's checkpoint at t = 27 ms: dP_first has stayed positive "
+        "(186-1 736 Pa), the first chamber's walls below the inlet's pressure, the paper's "
+        "above it; so on the extrapolated-convection rung to 60 ms (184-1 740 Pa), in the "
+        "2D section over the whole ramp (min 17 Pa, dP_first_min_ramp01s_2d), and on the "
+        "coarse air mesh over the whole ramp (160-4 660 Pa, rising with P): in "
         "an incompressible air the walls rise above a static "
         "inlet pressure only where a jet's dynamic pressure is recovered, and neither model "
         "shows it"),
     "inflation_lead_ramp01s": (
-        "in progress, from the run's checkpoint at t = 18 ms: the first chamber leads for "
+        "in progress, from the run's checkpoint at t = 27 ms: the first chamber leads for "
         "the first 10 ms (volume +3.9 % against the last's +2.0 % at 5 ms), the two are "
-        "level at 11 ms and the last leads from 12 ms on (+17.3 % against +12.6 % at "
-        "18 ms), as in the paper; an earlier run of the case: +34 % against +19 % at 29 ms; "
-        "on the coarse air mesh, over the whole ramp, the last leads from 23 ms to the end "
-        "(+164 % against +61 % at 100 ms)"),
+        "level at 11 ms and the last leads from 12 ms on (+31.3 % against +17.7 % at "
+        "27 ms), as in the paper; on the extrapolated-convection rung the last leads from "
+        "12 ms to 60 ms (+74.5 % against +28.1 %); on the coarse air mesh, over the whole "
+        "ramp, the last leads from 23 ms to the end (+164 % against +61 % at 100 ms)"),
+    "dP_ave_max_ramp01s_3d_extrapolated": (
+        "in progress, from the run's checkpoint at t = 60 ms (60 of its 100 steps, every one "
+        "whole: 635 Newton iterations, 61 factorisations, no failed attempt, 4 906 s, on "
+        "two threads from 11 ms on): dP_ave rose to 4 118 Pa at 22 ms, held 3 900-4 120 Pa "
+        "to 39 ms and rose with the inlet pressure to 5 403 Pa at 60 ms (P = 30 kPa, 0.18 P): "
+        "no early peak, as on the coarse air mesh. Against the implicit convection "
+        "(pneunet_ramp01s_3d, its first 27 ms): 1-2 % apart up to the walls' contact at "
+        "13.5 ms, +25 % at 27 ms, +7.9 % in the maximum over the 27 ms (4 118 against "
+        "3 816 Pa): in the contact phase its pressures are not converged in time at 1 ms "
+        "(docs/scenes/pneunet.md, 'The convecting velocity')"),
+    "dP_first_min_ramp01s_3d_extrapolated": (
+        "in progress, from the run's checkpoint at t = 60 ms: positive throughout "
+        "(184-1 740 Pa), as with the implicit convection"),
+    "inflation_lead_ramp01s_3d_extrapolated": (
+        "in progress, from the run's checkpoint at t = 60 ms: the last chamber leads from "
+        "12 ms on (+74.5 % against the first's +28.1 % at 60 ms), as with the implicit "
+        "convection and in the paper"),
     "dP_ave_max_ramp01s_2d": (
         "the section peaks at the start, as the paper's does (655 Pa at 4 ms, P = 2 kPa), "
         "falls to 63 Pa at 10 ms and stays at 60-440 Pa, 0.4-1.8 % of the inlet pressure, "
