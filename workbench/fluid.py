@@ -95,9 +95,14 @@ class FluidModel:
         return bool(self.smagorinsky) and self.eddy_viscosity == "explicit"
 
     @property
+    def convection_extrapolated(self) -> bool:
+        """Whether a time step's momentum is convected by the extrapolated velocity."""
+        return self.convection_velocity == "extrapolated"
+
+    @property
     def needs_extrapolated_state(self) -> bool:
         """Whether a time step's terms use the state extrapolated to the new level."""
-        return self.eddy_explicit or self.convection_velocity == "extrapolated"
+        return self.eddy_explicit or self.convection_extrapolated
 
     @property
     def mu(self) -> float:

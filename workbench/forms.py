@@ -166,7 +166,7 @@ class FormBuilder:
             if m.eddy_explicit:
                 kin_star = MeshMap(star["d"], p.dim) if p.has_d else kin
                 nu_t = nu_t_old = fl.eddy_viscosity(m, star["v"], kin_star)
-            if m.convection_velocity == "extrapolated":
+            if m.convection_extrapolated:
                 v_conv = star["v"]
         if m.eddy_implicit:
             nu_t = fl.eddy_viscosity(m, v, kin)

@@ -265,14 +265,20 @@ def smagorinsky_param() -> Any:
 
 def eddy_viscosity_param() -> Any:
     """The scenes' ``eddy_viscosity`` parameter (``FluidModel.eddy_viscosity``)."""
+    from .fluid import FluidModel
+
     return param("explicit", "", "eddy viscosity's |S|: explicit (extrapolated state) or "
-                 "implicit (new level) (docs/parameters.md)", choices=("explicit", "implicit"))
+                 "implicit (new level) (docs/parameters.md)",
+                 choices=FluidModel.EDDY_VISCOSITIES)
 
 
 def convection_velocity_param() -> Any:
     """The scenes' ``convection_velocity`` parameter (``FluidModel.convection_velocity``)."""
+    from .fluid import FluidModel
+
     return param("implicit", "", "momentum convected by: implicit (the unknown) or extrapolated "
-                 "(an Oseen step) (docs/parameters.md)", choices=("implicit", "extrapolated"))
+                 "(an Oseen step) (docs/parameters.md)",
+                 choices=FluidModel.CONVECTION_VELOCITIES)
 
 
 def vtk_param() -> Any:
