@@ -789,6 +789,12 @@ PNEUNET_CASES = (
          "as pneunet_ramp01s_2d, laminar as the paper's air (App. A: 'incompressible and "
          "laminar flow'): no eddy viscosity (the scene's default, Smagorinsky C_s = 0.1, is "
          "for the channel's jets the mesh does not resolve)"),
+    Case("pneunet_ramp01s_2d_laminar_extrapolated", "pneunet",
+         {**_FAST_RAMP_2D, "smagorinsky": 0.0, "convection_velocity": "extrapolated"},
+         {**_FAST_RAMP_QUICK, "smagorinsky": 0.0, "convection_velocity": "extrapolated"},
+         "as pneunet_ramp01s_2d_laminar with the momentum convected by the extrapolated "
+         "velocity (an Oseen step): whether the laminar section's failure is the implicit "
+         "convection's"),
 )
 
 _GRAVITY = "3D, 0 kPa after the stationary gravity step, right-most tip; FSI and FEM alike"
@@ -869,6 +875,10 @@ PNEUNET_ROWS = (
     *_fast_ramp_rows("pneunet_ramp01s_2d_laminar", "_2d_laminar", ", 2D section, laminar",
                      "0.1 s ramp, no gravity; the 2D section, no eddy viscosity (screening)",
                      False),
+    *_fast_ramp_rows("pneunet_ramp01s_2d_laminar_extrapolated", "_2d_laminar_extrapolated",
+                     ", 2D section, laminar, convection by the extrapolated velocity",
+                     "0.1 s ramp, no gravity; the 2D section, no eddy viscosity, "
+                     "convection_velocity=extrapolated (screening)", False),
 )
 
 #: What has been measured about a row's gap, with where the measurements are.
@@ -1068,6 +1078,18 @@ FINDINGS = {
         "262 Pa at 1 ms, 458 against 494 Pa at 2 ms), dP_first positive (55 Pa at the "
         "least): at the start the eddy viscosity is not what separates the section from the "
         "paper"),
+    **dict.fromkeys(
+        ["dP_ave_max_ramp01s_2d_laminar_extrapolated",
+         "dP_first_min_ramp01s_2d_laminar_extrapolated",
+         "inflation_lead_ramp01s_2d_laminar_extrapolated"],
+        "with the momentum convected by the extrapolated velocity the laminar section gets "
+        "further and fails too, at t = 5.08 ms (Newton out of damping, residuals 805 to "
+        "658; 7 failed attempts, 17 Newton iterations per step): its failure is not the "
+        "implicit convection's alone. Up to 3 ms dP_ave is within 9 % of the implicit "
+        "laminar run's (259 against 262 Pa at 1 ms, 418 against 458 Pa at 2 ms). At 4 ms "
+        "dP_first dips to -28 Pa, then the inflow falls from 17.7 to 6.6 m/s within 1 ms "
+        "and dP_ave jumps to 726 Pa before the failure: a sign on the way to a failure, not "
+        "a result"),
     "tail_1hz_square_2d": (
         "39.21 mm in the displacement form against 39.05 mm in the Hu-Washizu one "
         "(tail_1hz_square_2d_hu_washizu, +0.4 %): the form is not the gap. With the "
