@@ -3,13 +3,16 @@
 It converges to the same solution as the displacement form as the mesh is
 refined, takes far fewer Newton iterations where a slender body rotates, and its
 two assembly paths (energy variation, explicit rows) are the same equations.
+A membrane layer carries its stress as a field of its own in this form: the
+same solution as the layer's displacement form, in a few Newton iterations
+where the stiff layer rotates.
 """
 
 import pytest
-from netgen.occ import OCCGeometry, Rectangle, X
+from netgen.occ import OCCGeometry, Rectangle, X, Y
 from ngsolve import Mesh
 
-from workbench.materials import Yeoh
+from workbench.materials import Membrane, Yeoh
 from workbench.problem import BoundaryConditions, MonolithicProblem
 from workbench.solid import SolidModel
 from workbench.timestepping import SolveLog, TimeLoop, solve_steady
@@ -20,14 +23,21 @@ SILICONE_LIKE = Yeoh(3e3, 5e2, kappa=3e5, rho=1.0)
 def _mesh(h):
     r = Rectangle(1.0, 0.1).Face()
     r.edges.Min(X).name = "clamp"
+    r.edges.Min(Y).name = "bottom"
     mesh = Mesh(OCCGeometry(r, dim=2).GenerateMesh(maxh=h))
     mesh.Curve(2)
     return mesh
 
 
-def _hanging_beam(mesh, form, steady, velocity_dirichlet="clamp"):
-    """A soft clamped beam sagging under its weight: tip rotation about 30 degrees."""
-    solid = SolidModel({"default": SILICONE_LIKE}, body_force=(0.0, -40.0))
+#: A layer along the beam's lower edge, about 180 times as stiff in stretching as the beam.
+STIFF_LAYER = Membrane(E=3e6, nu=0.3, thickness=0.1, rho=0.0)
+
+
+def _hanging_beam(mesh, form, steady, velocity_dirichlet="clamp", layer=False):
+    """A soft clamped beam sagging under its weight: tip rotation about 30 degrees (with
+    ``layer``, a stiff membrane along its lower edge)."""
+    solid = SolidModel({"default": SILICONE_LIKE}, body_force=(0.0, -40.0),
+                       membranes={"bottom": STIFF_LAYER} if layer else {})
     bcs = BoundaryConditions(displacement_dirichlet="clamp",
                              velocity_dirichlet=velocity_dirichlet)
     return MonolithicProblem(mesh, order=2, solid=solid, bcs=bcs, steady=steady,
@@ -61,6 +71,42 @@ def test_hu_washizu_needs_fewer_newton_iterations_and_factorisations():
     # measured: 25 iterations and 22 factorisations against 11 and 2
     assert hw.newton_iterations < 0.6 * disp.newton_iterations
     assert hw.factorizations < 0.5 * disp.factorizations
+
+
+def test_a_membrane_stress_field_converges_with_the_displacement_form_in_few_iterations():
+    gaps, logs = [], {}
+    for h in (0.05, 0.025):
+        mesh = _mesh(h)
+        tips = []
+        for form in ("displacement", "hu_washizu"):
+            problem = _hanging_beam(mesh, form, steady=True, layer=True)
+            assert ("Sm" in problem.fields) == (form == "hu_washizu")
+            logs[form, h] = log = SolveLog()
+            solve_steady(problem, log, grow=True, max_splits=8)
+            tips.append(_tip(problem)[1])
+        gaps.append(abs(tips[0] - tips[1]) / abs(tips[0]))
+    assert gaps[1] < 0.6 * gaps[0] and gaps[1] < 2e-3, gaps  # measured 1.2e-4, 5.3e-5
+    for h in (0.05, 0.025):  # measured 15 iterations and 10 factorisations against 6 and 2
+        disp, hw = logs["displacement", h], logs["hu_washizu", h]
+        assert hw.newton_iterations < 0.5 * disp.newton_iterations, (h, disp, hw)
+        assert hw.factorizations < 0.5 * disp.factorizations, (h, disp, hw)
+
+
+def test_membrane_compliance_inverts_its_stress():
+    from ngsolve import CF, OuterProduct
+
+    mem = Membrane(E=6.5e9, nu=0.2, thickness=1e-4)
+    mu, lam_s = mem._lame_s()
+    for N, Es in ((CF((0.0, 0.0, 1.0)), CF((1e-3, 2e-4, 0, 2e-4, -5e-4, 0, 0, 0, 0), dims=(3, 3))),
+                  (CF((0.0, 1.0)), CF((1e-3, 0, 0, 0), dims=(2, 2)))):
+        dim = N.dim
+        P = CF(tuple(float(i == j) for i in range(dim) for j in range(dim)),
+               dims=(dim, dim)) - OuterProduct(N, N)
+        S = 2 * mu * Es + lam_s * (Es[0, 0] + Es[1, 1]) * P
+        back = mem.compliance(S, N) - Es
+        mesh = _mesh(0.5)
+        worst = max(abs(back[i, j](mesh(0.5, 0.05))) for i in range(dim) for j in range(dim))
+        assert worst < 1e-15
 
 
 def test_hu_washizu_energy_and_explicit_rows_give_the_same_trajectory(monkeypatch):

@@ -321,20 +321,24 @@ class FormBuilder:
                                                                     mw, p.dim, N))
 
     def solid_membranes(self) -> None:
-        """Membrane layers on the solid's boundaries: their stress, inertia and weight."""
+        """Membrane layers on the solid's boundaries: their stress, inertia and weight; in
+        the Hu-Washizu form with their stress ``Sm`` as a field (and its constitutive row)."""
         p, th, dt, mw = self.p, self.p.theta, self.p.dt, self.mw
         d, v, d0, v0 = self.trial["d"], self.trial.get("v"), self.old["d"], self.old.get("v")
+        S, S0 = self.trial.get("Sm"), self.old.get("Sm")
         g = so.time_function(p.solid.body_force)
         for regex, mem in p.solid.membranes.items():
             rho_t = mem.mass_per_area
+            row = (so.membrane_strain_row(mem, d, S, self.test["Sm"], p.dim)
+                   if S is not None else 0.0)
             if p.steady:
-                self.a_s.add(regex, so.membrane_stress_power(mem, d, mw, p.dim))
+                self.a_s.add(regex, so.membrane_stress_power(mem, d, mw, p.dim, S) + row)
                 if g is not None and rho_t:
                     self.b_s.add(regex, -p.load * rho_t * InnerProduct(g(p.time), mw))
                 continue
             self.a_s.add(regex, rho_t * InnerProduct(v - v0, mw) / dt
-                         + th * so.membrane_stress_power(mem, d, mw, p.dim))
-            self.b_s.add(regex, (1 - th) * so.membrane_stress_power(mem, d0, mw, p.dim))
+                         + th * so.membrane_stress_power(mem, d, mw, p.dim, S) + row)
+            self.b_s.add(regex, (1 - th) * so.membrane_stress_power(mem, d0, mw, p.dim, S0))
             if g is not None and rho_t:
                 self.b_s.add(regex, -rho_t * InnerProduct(th * g(p.time)
                                                           + (1 - th) * g(p.time_old), mw))

@@ -12,11 +12,15 @@ needs:
 A solid-only run has no ``p`` and no extension (and no ``v`` when steady); a
 fluid-only run has no ``d`` (the mesh map is the identity).  With the
 Hu-Washizu solid form (``solid_form="hu_washizu"``) the
-solid carries two more fields, condensed out of every factorisation:
+solid carries two more fields, condensed out of every factorisation, and its
+membrane layers one:
 
 * ``E`` Green-Lagrange strain and ``S`` second Piola-Kirchhoff stress,
   symmetric, discontinuous, order k-1, on the solid only; the elastic energy
-  is ``W(E) + S : (E(d) - E)``.
+  is ``W(E) + S : (E(d) - E)``;
+* ``Sm`` the membrane layers' stress, symmetric, discontinuous, order k-1, on
+  their boundaries (Hellinger-Reissner: ``t (S_m : E_s(d) - S_m : C^-1 S_m / 2)``),
+  kept in the factorised system.
 
 Time discretisation (theta scheme, ``theta = 1`` implicit Euler, ``1/2``
 Crank-Nicolson, ``1/2 + c dt`` shifted Crank-Nicolson): viscous, convective
@@ -49,6 +53,7 @@ from ngsolve import (
     NodeId,
     NumberSpace,
     Parameter,
+    SurfaceL2,
     VectorH1,
     x,
     y,
@@ -308,6 +313,12 @@ class MonolithicProblem:
                 spaces.append(Compress(MatrixValued(L2(mesh, order=k - 1, definedon=solid),
                                                     dim=self.dim, symmetric=True)))
                 self.fields.append(name)
+            if self.solid.membranes:  # on the boundary elements: kept in the factorisation
+                layers = mesh.Boundaries("|".join(self.solid.membranes))
+                spaces.append(Compress(MatrixValued(SurfaceL2(mesh, order=k - 1,
+                                                              definedon=layers),
+                                                    dim=self.dim, symmetric=True)))
+                self.fields.append("Sm")
         if bcs.rigid_motion:  # multipliers of the mean translation and rotation
             spaces.append(NumberSpace(mesh) ** rigid_motion_size(self.dim))
             self.fields.append("r")

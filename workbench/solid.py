@@ -33,7 +33,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
-from ngsolve import CoefficientFunction, Grad, InnerProduct, Inv
+from ngsolve import CoefficientFunction, Grad, Id, InnerProduct, Inv, OuterProduct
 
 from .kinematics import area_vector, deformation_gradient, surface_deformation_gradient
 from .materials import first_piola
@@ -201,13 +201,28 @@ def follower_pressure(p, d, w, dim: int, N=None):
     return p * InnerProduct(area_vector(d, dim, N), w)
 
 
-def membrane_stress_power(membrane, d, w, dim: int):
-    """dW_m/dF_s : grad_s w, the membrane's internal virtual work per reference area."""
+def membrane_stress_power(membrane, d, w, dim: int, S=None):
+    """The membrane's internal virtual work per reference area: dW_m/dF_s : grad_s w, or,
+    with its stress field ``S`` (the mixed form), ``t S : dE_s(d)[w]``."""
     from ngsolve import specialcf
 
-    Fs = surface_deformation_gradient(d).MakeVariable()
     N = specialcf.normal(dim)
+    if S is not None:
+        P = Id(dim) - OuterProduct(N, N)
+        Fs = surface_deformation_gradient(d)
+        return membrane.thickness * InnerProduct(P * S * P, Fs.trans * Grad(w).Trace())
+    Fs = surface_deformation_gradient(d).MakeVariable()
     return InnerProduct(membrane.energy(Fs, N).Diff(Fs), Grad(w).Trace())
+
+
+def membrane_strain_row(membrane, d, S, T, dim: int):
+    """The mixed membrane's constitutive row ``t (E_s(d) - C^-1 S) : T`` (Hellinger-Reissner:
+    the stress field S, tested with T, is the membrane stress of E_s(d) at convergence)."""
+    from ngsolve import specialcf
+
+    N = specialcf.normal(dim)
+    Es = membrane.strain(surface_deformation_gradient(d), N)
+    return membrane.thickness * InnerProduct(Es - membrane.compliance(S, N), T)
 
 
 def body_force(material, accel, w):
