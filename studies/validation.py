@@ -1016,8 +1016,8 @@ FINDINGS = {
         "3 208 Pa at 27 ms, 2.5 times the paper's 1 500 Pa. Its rung with the momentum "
         "convected by the extrapolated velocity (pneunet_ramp01s_3d_extrapolated), which "
         "takes every 1 ms step whole, agrees to 1-2 % up to the contact and is 25 % higher at "
-        "27 ms; at 60 ms it has risen again with P to 5 403 Pa (0.18 P; "
-        "dP_ave_max_ramp01s_3d_extrapolated). The 2D section under the same ramp peaks at "
+        "27 ms; over the whole ramp it rises again with P to 8 575 Pa (0.17 P) at the ramp's "
+        "end (dP_ave_max_ramp01s_3d_extrapolated). The 2D section under the same ramp peaks at "
         "the start as the paper's does, 655 Pa at 4 ms (dP_ave_max_ramp01s_2d): the 3D half's "
         "chambers are fed through the 2 mm inlet tube at 35-40 m/s, the section's through a "
         "slot over its whole depth at 20 m/s at most; what else sets the 3D deficit (the "
@@ -1031,7 +1031,8 @@ FINDINGS = {
     "dP_first_min_ramp01s": (
         "in progress, from the run's checkpoint at t = 27 ms: dP_first has stayed positive "
         "(186-1 736 Pa), the first chamber's walls below the inlet's pressure, the paper's "
-        "above it; so on the extrapolated-convection rung to 60 ms (184-1 740 Pa), in the "
+        "above it; so on the extrapolated-convection rung over the whole ramp "
+        "(184-4 355 Pa), in the "
         "2D section over the whole ramp (min 17 Pa, dP_first_min_ramp01s_2d), and on the "
         "coarse air mesh over the whole ramp (160-4 660 Pa, rising with P): in "
         "an incompressible air the walls rise above a static "
@@ -1042,25 +1043,27 @@ FINDINGS = {
         "the first 10 ms (volume +3.9 % against the last's +2.0 % at 5 ms), the two are "
         "level at 11 ms and the last leads from 12 ms on (+31.3 % against +17.7 % at "
         "27 ms), as in the paper; on the extrapolated-convection rung the last leads from "
-        "12 ms to 60 ms (+74.5 % against +28.1 %); on the coarse air mesh, over the whole "
+        "12 ms to the ramp's end (+172 % against +66 % at 100 ms); on the coarse air mesh, "
+        "over the whole "
         "ramp, the last leads from 23 ms to the end (+164 % against +61 % at 100 ms)"),
     "dP_ave_max_ramp01s_3d_extrapolated": (
-        "in progress, from the run's checkpoint at t = 60 ms (60 of its 100 steps, every one "
-        "whole: 635 Newton iterations, 61 factorisations, no failed attempt, 4 906 s, on "
-        "two threads from 11 ms on): dP_ave rose to 4 118 Pa at 22 ms, held 3 900-4 120 Pa "
-        "to 39 ms and rose with the inlet pressure to 5 403 Pa at 60 ms (P = 30 kPa, 0.18 P): "
-        "no early peak, as on the coarse air mesh. Against the implicit convection "
-        "(pneunet_ramp01s_3d, its first 27 ms): 1-2 % apart up to the walls' contact at "
-        "13.5 ms, +25 % at 27 ms, +7.9 % in the maximum over the 27 ms (4 118 against "
-        "3 816 Pa): in the contact phase its pressures are not converged in time at 1 ms "
-        "(docs/scenes/pneunet.md, 'The convecting velocity')"),
+        "the whole ramp, every 1 ms step whole (100 steps, 11.0 Newton iterations and 1.01 "
+        "factorisations per step, no failed attempt; 9 561 s over three sessions, one or two "
+        "threads): dP_ave rose to 4 118 Pa at 22 ms, held 3 900-4 120 Pa to 39 ms and rose "
+        "with the inlet pressure to its maximum at the ramp's end, 8 575 Pa (0.17 P; median "
+        "4 615 Pa), the inflow with it to 76 m/s: no early peak, as on the coarse air mesh "
+        "(9 100 Pa at the end, +6 %). Against the implicit convection (pneunet_ramp01s_3d, "
+        "its first 27 ms): 1-2 % apart up to the walls' contact at 13.5 ms, +25 % at 27 ms, "
+        "+7.9 % in the maximum over the 27 ms (4 118 against 3 816 Pa): in the contact phase "
+        "its pressures are not converged in time at 1 ms (docs/scenes/pneunet.md, 'The "
+        "convecting velocity')"),
     "dP_first_min_ramp01s_3d_extrapolated": (
-        "in progress, from the run's checkpoint at t = 60 ms: positive throughout "
-        "(184-1 740 Pa), as with the implicit convection"),
+        "positive throughout the ramp (184 Pa at 1 ms, 4 355 Pa at the most), as with the "
+        "implicit convection"),
     "inflation_lead_ramp01s_3d_extrapolated": (
-        "in progress, from the run's checkpoint at t = 60 ms: the last chamber leads from "
-        "12 ms on (+74.5 % against the first's +28.1 % at 60 ms), as with the implicit "
-        "convection and in the paper"),
+        "the last chamber leads from 12 ms to the ramp's end (+172 % against the first's "
+        "+66 % at 100 ms; its half-rise 4.3 ms earlier), as with the implicit convection and "
+        "in the paper"),
     "dP_ave_max_ramp01s_2d": (
         "the section peaks at the start, as the paper's does (655 Pa at 4 ms, P = 2 kPa), "
         "falls to 63 Pa at 10 ms and stays at 60-440 Pa, 0.4-1.8 % of the inlet pressure, "
