@@ -768,12 +768,15 @@ PNEUNET_CASES = (
            {**_PN_QUICK, "steps": 1}, f"screening in the 2D section, clamp: {about}")
       for k, about in _CLAMP_ABOUT.items()),
     Case("pneunet_ramp1s_3d", "pneunet",
-         {**_RAMP_3D, "ramp_time": 1.0, "steps": 100, "solid_form": "hu_washizu"},
+         {**_RAMP_3D, "ramp_time": 1.0, "steps": 100, "solid_form": "hu_washizu",
+          "convection_velocity": "extrapolated"},
          {**_PN_QUICK, "h_channel": None, "ramp_time": 0.1, "solid_form": "hu_washizu"},
          "3D FSI, gravity, 0 -> 50 kPa over 1 s in 0.01 s steps" + _RAMP_MESH + "; the "
          "Hu-Washizu solid form, its paper layer's stress a field too (in the displacement "
          "form the gravity step took 26 min for 7 % of the weight, most increments of "
-         "1/256 failing: docs/scenes/pneunet.md, 'The mixed form in 3D')"),
+         "1/256 failing), and the momentum convected by the extrapolated velocity (with the "
+         "implicit convection the first step was still in sub-steps of 1/8 after 45 min: "
+         "docs/scenes/pneunet.md, 'The mixed form in 3D')"),
     Case("pneunet_ramp01s_3d", "pneunet", _FAST_RAMP_3D, _FAST_RAMP_QUICK,
          "3D FSI, no gravity, 0 -> 50 kPa over 0.1 s" + _RAMP_MESH),
     Case("pneunet_ramp01s_3d_extrapolated", "pneunet",
