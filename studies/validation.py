@@ -777,6 +777,13 @@ PNEUNET_CASES = (
          "1/256 failing), and the momentum convected by the extrapolated velocity (with the "
          "implicit convection the first step was still in sub-steps of 1/8 after 45 min: "
          "docs/scenes/pneunet.md, 'The mixed form in 3D')"),
+    Case("pneunet_ramp1s_3d_laminar", "pneunet",
+         {**_RAMP_3D, "ramp_time": 1.0, "steps": 100, "solid_form": "hu_washizu",
+          "convection_velocity": "extrapolated", "smagorinsky": 0.0},
+         {**_PN_QUICK, "h_channel": None, "ramp_time": 0.1, "smagorinsky": 0.0},
+         "as pneunet_ramp1s_3d, laminar as the paper's air (App. A): no eddy viscosity "
+         "(the scene's default, Smagorinsky C_s = 0.1, dissipates in the unresolved jets): "
+         "the rung of the slow ramp's pressure differences"),
     Case("pneunet_ramp01s_3d", "pneunet", _FAST_RAMP_3D, _FAST_RAMP_QUICK,
          "3D FSI, no gravity, 0 -> 50 kPa over 0.1 s" + _RAMP_MESH),
     Case("pneunet_ramp01s_3d_extrapolated", "pneunet",
@@ -863,11 +870,13 @@ PNEUNET_ROWS = (
     Row("dP_ave_ramp1s", "dP_ave over the ramp (median)", "pneunet_ramp1s_3d",
         over_run("dP_ave", "median"), "Pa", 1.0, {"simulation": "10-20"},
         "App. B, text on Fig. A1", "1 s ramp, gravity", "within 10-50 Pa", between(10, 50),
-        compare="", evidence={"max": over_run("dP_ave", "max")}),
+        compare="", evidence={"max": over_run("dP_ave", "max")},
+        rungs=("pneunet_ramp1s_3d_laminar",)),
     Row("dP_last_max_ramp1s", "dP_last maximum", "pneunet_ramp1s_3d",
         over_run("dP_last", "max"), "Pa", 1.0, {"simulation": 50.0},
         "App. B, text on Fig. A1 (at the first steps)", "1 s ramp, gravity",
-        compare="simulation", evidence={"at_time_s": time_of_max("dP_last")}),
+        compare="simulation", evidence={"at_time_s": time_of_max("dP_last")},
+        rungs=("pneunet_ramp1s_3d_laminar",)),
     *_fast_ramp_rows("pneunet_ramp01s_3d", "", "", "0.1 s ramp, no gravity", True,
                      rungs=("pneunet_ramp01s_3d_coarse_air",
                             "pneunet_ramp01s_3d_extrapolated")),
