@@ -1386,6 +1386,8 @@ def markdown(reports: dict[str, dict], quick: bool) -> str:
         lines += ["", "| case | what | status | unknowns | wall | Newton / step | command |",
                   "|---|---|---|---|---|---|---|"]
         for name, c in rep["cases"].items():
+            if name not in CASES:  # stored by another version of the study
+                continue
             case = CASES[name]
             wall = f"{c['wall_time_s']:.0f} s" if c.get("wall_time_s") else "-"
             nps = _num(c.get("newton_iterations_per_step"))
@@ -1400,8 +1402,13 @@ def markdown(reports: dict[str, dict], quick: bool) -> str:
 
 
 def scene_report(scene: str, store: dict) -> dict:
-    cases = {c.name: store.get("cases", {}).get(c.name, {"status": "not run"})
+    """The stored report of ``scene``: its cases (those not run marked so), its rows; the run
+    entries of cases this version does not name are kept as they are (stored by a newer
+    version of the study running beside it)."""
+    stored = store.get("cases", {})
+    cases = {c.name: stored.get(c.name, {"status": "not run"})
              for c in CASES.values() if c.scene == scene}
+    cases.update({n: e for n, e in _ran(stored).items() if n not in CASES})
     ran = {n: e for n, e in cases.items() if e.get("sets") is not None}
     rows = [row_report(r, ran.get(r.case), ran) for r in ROWS[scene]]
     return {"paper": PAPERS[scene], "cases": cases, "rows": rows}

@@ -130,6 +130,19 @@ def test_a_rung_reports_the_rows_measure_and_its_change():
     assert v.measures_of(res, v.CASES[dt], {})[row.key] == pytest.approx(0.02)
 
 
+def test_a_report_keeps_the_runs_of_cases_another_version_names():
+    """A study process started before a case was added writes the store after the newer
+    process that ran the case: the entry survives, and the report skips what it cannot
+    describe."""
+    entry = {"sets": {"variant": "chamber2d"}, "status": "succeeded", "measures": {}}
+    store = {"cases": {"pneunet_case_of_a_newer_version": entry}}
+    rep = v.scene_report("pneunet", store)
+    assert rep["cases"]["pneunet_case_of_a_newer_version"] == entry
+    assert rep["cases"]["pneunet_gravity_3d"] == {"status": "not run"}
+    assert "pneunet_case_of_a_newer_version" not in v.markdown(
+        {s: v.scene_report(s, store if s == "pneunet" else {}) for s in v.SCENES}, False)
+
+
 def test_bad_arguments_exit_2_naming_them(capsys):
     assert v.main(["octopus"]) == 2
     assert "octopus" in capsys.readouterr().err
