@@ -1021,6 +1021,20 @@ FINDINGS = {
         "give 214.6 mN, -2.9 % from six cycles' 221.1 mN (cycle means 205-222 mN from the "
         "second cycle on), and a tail of 7.49 mm against 7.77 mm "
         "(docs/scenes/robotic_fish.md, 'The force sweep's square drive')"),
+    **dict.fromkeys(
+        ["dP_ave_ramp1s", "dP_last_max_ramp1s", "inflation_lead_ramp1s"],
+        "in progress, from the run's checkpoint at t = 0.23 s (23 of its 100 steps, every "
+        "one whole: 5.5 Newton iterations and 1.09 factorisations per step after the "
+        "gravity step's 40 and 3, no failed attempt, 2 265 s on one and two threads; the "
+        "Hu-Washizu form with the paper's stress a field, the momentum convected by the "
+        "extrapolated velocity: docs/scenes/pneunet.md, 'The mixed form in 3D'): dP_ave "
+        "peaks at 162 Pa at 30 ms (P = 1.5 kPa) and falls to 60-90 Pa (median 83 Pa so "
+        "far), dP_last peaks at 204 Pa at 30 ms, 4-8 times the paper's 10-20 and 50 Pa; "
+        "the inflow 4.5-6.3 m/s. At these speeds the air in the 2 mm tube is laminar "
+        "(Re about 800), as the paper models it, where the scene adds the Smagorinsky eddy "
+        "viscosity: the candidate cause, to be measured by the laminar rung "
+        "(pneunet_ramp1s_3d_laminar, not run). The last chamber's volume has grown "
+        "+37.5 % at 0.2 s, the clamped first chamber's +15.3 %"),
     "dP_ave_max_ramp01s": (
         "in progress, from the run's checkpoint at t = 27 ms (27 of its 100 steps, halved "
         "down to 1/16 from the walls' contact at 13.5 ms on): dP_ave rose with the inlet "
