@@ -289,19 +289,23 @@ class Membrane:
         return self.thickness * (mu * InnerProduct(Es, Es) + 0.5 * lam_s * Trace(Es) ** 2)
 
     @staticmethod
+    def projector(N):
+        """``P = I - N N^T``, the projection onto the layer's tangent plane (normal N)."""
+        return Id(N.dim) - OuterProduct(N, N)
+
+    @staticmethod
     def strain(Fs, N):
         """The membrane strain ``E_s = (P C_s P - P) / 2`` of ``F_s`` (reference normal N)."""
-        P = Id(Fs.dims[0]) - OuterProduct(N, N)
+        P = Membrane.projector(N)
         return 0.5 * (P * Fs.trans * Fs * P - P)
 
     def compliance(self, S, N):
         """The strain of the stress ``S`` (per unit thickness): the inverse of
         ``S = 2 mu E_s + lambda_s tr(E_s) P`` on the tangent plane, and ``1 / (2 mu)``
         on S's normal parts (which a mixed form with this compliance drives to zero)."""
-        dim = S.dims[0]
-        P = Id(dim) - OuterProduct(N, N)
+        P = self.projector(N)
         mu, lam_s = self._lame_s()
-        return (S - lam_s / (2 * mu + (dim - 1) * lam_s) * Trace(P * S) * P) / (2 * mu)
+        return (S - lam_s / (2 * mu + (N.dim - 1) * lam_s) * Trace(P * S) * P) / (2 * mu)
 
     def _lame_s(self) -> tuple[float, float]:
         """mu and the plane-stress lambda_s = 2 mu lambda / (lambda + 2 mu)."""

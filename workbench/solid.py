@@ -33,7 +33,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
-from ngsolve import CoefficientFunction, Grad, Id, InnerProduct, Inv, OuterProduct
+from ngsolve import CoefficientFunction, Grad, InnerProduct, Inv
 
 from .kinematics import area_vector, deformation_gradient, surface_deformation_gradient
 from .materials import first_piola
@@ -208,7 +208,7 @@ def membrane_stress_power(membrane, d, w, dim: int, S=None):
 
     N = specialcf.normal(dim)
     if S is not None:
-        P = Id(dim) - OuterProduct(N, N)
+        P = membrane.projector(N)
         Fs = surface_deformation_gradient(d)
         return membrane.thickness * InnerProduct(P * S * P, Fs.trans * Grad(w).Trace())
     Fs = surface_deformation_gradient(d).MakeVariable()
